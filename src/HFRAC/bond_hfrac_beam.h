@@ -1,0 +1,59 @@
+/* -*- c++ -*- ----------------------------------------------------------
+   HFRAC: rotational elastic beam bond of Huang, Mattson and Podgornay (eqs. 1-3).
+------------------------------------------------------------------------- */
+
+#ifdef BOND_CLASS
+// clang-format off
+BondStyle(hfrac/beam,BondHFRACBeam);
+// clang-format on
+#else
+
+#ifndef LMP_BOND_HFRAC_BEAM_H
+#define LMP_BOND_HFRAC_BEAM_H
+
+#include "bond.h"
+
+namespace LAMMPS_NS {
+namespace HFRAC_NS {
+  struct BeamResult;
+}
+
+class BondHFRACBeam : public Bond {
+ public:
+  BondHFRACBeam(class LAMMPS *);
+  ~BondHFRACBeam() override;
+  void compute(int, int) override;
+  void settings(int, char **) override;
+  void coeff(int, char **) override;
+  void init_style() override;
+  double equilibrium_distance(int) override;
+  void write_restart(FILE *) override;
+  void read_restart(FILE *) override;
+  void write_restart_settings(FILE *) override;
+  void read_restart_settings(FILE *) override;
+  void write_data(FILE *) override;
+  double single(int, double, int, int, double &) override;
+  void *extract(const char *, int &) override;
+
+  // the beam between local atoms i1 and i2 (ordered internally by tag, lower tag first:
+  // the result is for that order and lo/hi say which index is which); returns eq. 3's tau
+  double evaluate(int i1, int i2, int type, HFRAC_NS::BeamResult &res, int &lo, int &hi);
+  // the same, also giving the bond's random constants k_n, eps_c and phi_c
+  double evaluate(int i1, int i2, int type, HFRAC_NS::BeamResult &res, int &lo, int &hi,
+                  double &kn, double &epsc, double &phic);
+
+ protected:
+  double *kn_mean, *kn_sd, *ratio, *epsc_mean, *epsc_sd, *phic_mean, *phic_sd, *Phi;
+  int *seed;
+  int d0_radii;          // 1: stress-free length r_i + r_j; 0: reference centre distance
+  int compression;       // 1: compressive strain counts in eq. 3
+  int ref_index;         // index of the reference array in atom->darray
+  double max_length;     // longest bond at init, for the communication cutoff check
+
+  void allocate();
+};
+
+}    // namespace LAMMPS_NS
+
+#endif
+#endif

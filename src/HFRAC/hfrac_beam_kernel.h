@@ -1,0 +1,140 @@
+/* -*- c++ -*- ----------------------------------------------------------
+   HFRAC: hydraulic fracturing of brittle rock, a LAMMPS plugin package.
+   The rotational elastic beam of Huang, Mattson and Podgornay, eqs. 1-3,
+   as one kernel shared by bond_style hfrac/beam (compute and single),
+   its tests and the relaxation. Header only, no LAMMPS dependency.
+------------------------------------------------------------------------- */
+
+#ifndef LMP_HFRAC_BEAM_KERNEL_H
+#define LMP_HFRAC_BEAM_KERNEL_H
+
+#include <cmath>
+#include <cstdint>
+
+namespace LAMMPS_NS {
+namespace HFRAC_NS {
+
+  static constexpr double PI = 3.14159265358979323846;
+
+  // wrap an angle into (-pi, pi]
+  inline double wrap_angle(double a)
+  {
+    if (a > PI || a <= -PI) a -= 2.0 * PI * std::floor((a + PI) / (2.0 * PI));
+    if (a <= -PI) a += 2.0 * PI;
+    return a;
+  }
+
+  // rotation angle about z of a unit quaternion (w, x, y, z) that rotates about z
+  inline double quat_angle_z(const double *q) { return 2.0 * std::atan2(q[3], q[0]); }
+
+  struct BeamConstants {
+    double kn;     // normal stiffness (force / length)
+    double ks;     // shear stiffness (force), eq. 1
+    double Phi;    // shear-deformation factor of eq. 2
+  };
+
+  // Everything the kernel gives for one beam i-j. The force is the one on j (on i it is the
+  // opposite); torques are about z. phi_i, phi_j are the disc rotations measured against the
+  // rotation of the chord: phi = (theta - theta0) - (alpha - alpha0).
+  struct BeamResult {
+    double d;           // current centre distance
+    double strain;      // (d - d0) / d0
+    double phi_i, phi_j;
+    double fn;          // normal force, positive in tension: k_n (d - d0) + U_bend / d
+    double fs;          // shear force (M_i + M_j) / d = k_s (phi_i + phi_j) / 2, eq. 1
+    double m_i, m_j;    // beam end moments of eq. 2
+    double f_j[2];      // force on j; force on i is -f_j
+    double t_i, t_j;    // torques on i and j (= -m_i, -m_j)
+    double energy;      // U_n + U_bend
+  };
+
+  /* Energy of the beam (derivation on doc/bond_hfrac_beam.rst):
+       U = k_n (d - d0)^2 / 2
+         + (k_s d / 24) [ (4 + Phi) (phi_i^2 + phi_j^2) + 2 (2 - Phi) phi_i phi_j ]
+     with d the current length. dU/dtheta_i is eq. 2 exactly, the chord-rotation derivative
+     gives the shear force of eq. 1 exactly, and dU/dd adds U_bend / d to the normal force,
+     a term of second order in the rotations that the paper omits.
+     rx, ry: x_j - x_i;  d0: stress-free length;  alpha0: reference chord angle;
+     dth_i, dth_j: disc rotations since the reference state. */
+  inline void beam_kernel(double rx, double ry, double d0, double alpha0, double dth_i,
+                          double dth_j, const BeamConstants &c, BeamResult &out)
+  {
+    const double d = std::sqrt(rx * rx + ry * ry);
+    const double nx = rx / d, ny = ry / d;
+    const double sx = -ny, sy = nx;
+    const double dalpha = wrap_angle(std::atan2(ry, rx) - alpha0);
+    const double pi_ = wrap_angle(dth_i - dalpha);
+    const double pj = wrap_angle(dth_j - dalpha);
+    const double a = 4.0 + c.Phi, b = 2.0 - c.Phi;
+    const double bend = (c.ks / 24.0) * (a * (pi_ * pi_ + pj * pj) + 2.0 * b * pi_ * pj);
+    const double stretch = d - d0;
+
+    out.d = d;
+    out.strain = stretch / d0;
+    out.phi_i = pi_;
+    out.phi_j = pj;
+    out.m_i = (c.ks * d / 12.0) * (a * pi_ + b * pj);
+    out.m_j = (c.ks * d / 12.0) * (a * pj + b * pi_);
+    out.fn = c.kn * stretch + bend;
+    out.fs = (out.m_i + out.m_j) / d;
+    // F_j = -dU/dx_j = -fn n + fs s   (dd/dx_j = n, dalpha/dx_j = s / d, dU/dalpha = -(m_i + m_j))
+    out.f_j[0] = -out.fn * nx + out.fs * sx;
+    out.f_j[1] = -out.fn * ny + out.fs * sy;
+    out.t_i = -out.m_i;
+    out.t_j = -out.m_j;
+    out.energy = 0.5 * c.kn * stretch * stretch + d * bend;
+  }
+
+  // eq. 3: tau = (eps / eps_c)^2 + max(|phi_i|, |phi_j|) / phi_c; with compression off only
+  // tensile strain counts
+  inline double beam_overload(const BeamResult &r, double eps_c, double phi_c, bool compression)
+  {
+    const double eps = compression ? r.strain : (r.strain > 0.0 ? r.strain : 0.0);
+    const double phi = std::fabs(r.phi_i) > std::fabs(r.phi_j) ? std::fabs(r.phi_i)
+                                                               : std::fabs(r.phi_j);
+    return (eps / eps_c) * (eps / eps_c) + phi / phi_c;
+  }
+
+  /* Per-bond random constants from a counter-based hash of (seed, lower tag, higher tag, stream),
+     so they do not depend on the number of ranks, on atom order or on restarts. */
+  inline uint64_t splitmix64(uint64_t z)
+  {
+    z += 0x9e3779b97f4a7c15ULL;
+    z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ULL;
+    z = (z ^ (z >> 27)) * 0x94d049bb133111ebULL;
+    return z ^ (z >> 31);
+  }
+
+  inline double hash_uniform(uint64_t seed, uint64_t lo, uint64_t hi, uint64_t counter)
+  {
+    uint64_t h = splitmix64(seed);
+    h = splitmix64(h ^ lo);
+    h = splitmix64(h ^ (hi * 0xd6e8feb86659fd93ULL));
+    h = splitmix64(h ^ counter);
+    return ((h >> 11) + 0.5) * (1.0 / 9007199254740992.0);    // in (0, 1)
+  }
+
+  static constexpr int MAX_REDRAW = 64;
+
+  /* Gaussian draw N(mean, sd) for stream 'stream' of a bond, redrawn while not positive (the
+     result is the normal distribution truncated to > 0). After MAX_REDRAW failures, which needs
+     sd > mean / 2.5 or so, the mean is returned. */
+  inline double hash_positive_gaussian(uint64_t seed, uint64_t lo, uint64_t hi, int stream,
+                                       double mean, double sd)
+  {
+    if (sd <= 0.0) return mean;
+    for (int k = 0; k < MAX_REDRAW; k++) {
+      const uint64_t ctr = (uint64_t) stream * 2 * MAX_REDRAW + 2 * k;
+      const double u1 = hash_uniform(seed, lo, hi, ctr);
+      const double u2 = hash_uniform(seed, lo, hi, ctr + 1);
+      const double g = std::sqrt(-2.0 * std::log(u1)) * std::cos(2.0 * PI * u2);
+      const double v = mean + sd * g;
+      if (v > 0.0) return v;
+    }
+    return mean;
+  }
+
+}    // namespace HFRAC_NS
+}    // namespace LAMMPS_NS
+
+#endif

@@ -1,0 +1,42 @@
+/* ----------------------------------------------------------------------
+   HFRAC plugin: registers every style of the package with LAMMPS.
+------------------------------------------------------------------------- */
+
+#include "lammpsplugin.h"
+#include "version.h"
+
+#include "bond_hfrac_beam.h"
+#include "pair_hfrac_contact.h"
+
+using namespace LAMMPS_NS;
+
+static Bond *beam_creator(LAMMPS *lmp)
+{
+  return new BondHFRACBeam(lmp);
+}
+
+static Pair *contact_creator(LAMMPS *lmp)
+{
+  return new PairHFRACContact(lmp);
+}
+
+extern "C" void lammpsplugin_init(void *lmp, void *handle, void *regfunc)
+{
+  auto register_plugin = (lammpsplugin_regfunc) regfunc;
+  lammpsplugin_t plugin;
+  plugin.version = LAMMPS_VERSION;
+  plugin.author = "HFRAC developers";
+  plugin.handle = handle;
+
+  plugin.style = "bond";
+  plugin.name = "hfrac/beam";
+  plugin.info = "HFRAC rotational elastic beam bond (Huang et al. eqs. 1-3)";
+  plugin.creator.v1 = (lammpsplugin_factory1 *) &beam_creator;
+  (*register_plugin)(&plugin, lmp);
+
+  plugin.style = "pair";
+  plugin.name = "hfrac/contact";
+  plugin.info = "HFRAC linear repulsion of unbonded discs";
+  plugin.creator.v1 = (lammpsplugin_factory1 *) &contact_creator;
+  (*register_plugin)(&plugin, lmp);
+}

@@ -1,0 +1,5 @@
+find_package(GTest REQUIRED)
+add_executable(test_beam_kernel test_beam_kernel.cpp)
+target_include_directories(test_beam_kernel PRIVATE ${CMAKE_SOURCE_DIR}/src/HFRAC)
+target_link_libraries(test_beam_kernel PRIVATE GTest::gtest_main)
+gtest_discover_tests(test_beam_kernel)
