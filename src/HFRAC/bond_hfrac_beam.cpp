@@ -14,6 +14,7 @@
 #include "hfrac_beam_kernel.h"
 #include "hfrac_reference.h"
 #include "memory.h"
+#include "modify.h"
 #include "neighbor.h"
 
 #include <cmath>
@@ -82,10 +83,8 @@ double BondHFRACBeam::evaluate(int i1, int i2, int type, BeamResult &res, int &l
   double **ref = atom->darray[ref_index];
   double **quat = atom->quat;
 
-  double dx0 = ref[hi][REF_X] - ref[lo][REF_X];
-  double dy0 = ref[hi][REF_Y] - ref[lo][REF_Y];
-  double dz0 = 0.0;
-  domain->minimum_image(dx0, dy0, dz0);
+  double dx0, dy0;
+  reference_delta(lmp, ref, lo, hi, dx0, dy0);
   const double alpha0 = std::atan2(dy0, dx0);
   const double d0 =
       d0_radii ? atom->radius[lo] + atom->radius[hi] : std::sqrt(dx0 * dx0 + dy0 * dy0);
@@ -345,6 +344,11 @@ void BondHFRACBeam::write_restart_settings(FILE *fp)
 
 void BondHFRACBeam::read_restart_settings(FILE *fp)
 {
+  // The constructor made an empty reference fix; remove it so that init_style() makes it anew
+  // once read_restart has stored the per-atom fix data, which then restores the reference.
+  if (modify->get_fix_by_id(REF_FIX_ID)) modify->delete_fix(REF_FIX_ID);
+  ref_index = -1;
+
   if (comm->me == 0) {
     utils::sfread(FLERR, &d0_radii, sizeof(int), 1, fp, nullptr, error);
     utils::sfread(FLERR, &compression, sizeof(int), 1, fp, nullptr, error);

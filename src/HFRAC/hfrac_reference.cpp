@@ -5,9 +5,12 @@
 #include "hfrac_reference.h"
 
 #include "atom.h"
+#include "domain.h"
 #include "error.h"
 #include "hfrac_beam_kernel.h"
 #include "modify.h"
+
+#include <cmath>
 
 using namespace LAMMPS_NS;
 
@@ -38,5 +41,16 @@ void HFRAC_NS::capture_reference(LAMMPS *lmp, int index)
     ref[i][REF_Y] = x[i][1];
     ref[i][REF_THETA] = quat ? quat_angle_z(quat[i]) : 0.0;
     ref[i][REF_SET] = 1.0;
+    ref[i][REF_LX] = lmp->domain->xperiodic ? lmp->domain->xprd : 0.0;
+    ref[i][REF_LY] = lmp->domain->yperiodic ? lmp->domain->yprd : 0.0;
   }
+}
+
+void HFRAC_NS::reference_delta(LAMMPS *, double **ref, int i, int j, double &dx, double &dy)
+{
+  dx = ref[j][REF_X] - ref[i][REF_X];
+  dy = ref[j][REF_Y] - ref[i][REF_Y];
+  const double lx = ref[i][REF_LX], ly = ref[i][REF_LY];
+  if (lx > 0.0) dx -= lx * std::round(dx / lx);
+  if (ly > 0.0) dy -= ly * std::round(dy / ly);
 }

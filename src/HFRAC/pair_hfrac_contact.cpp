@@ -50,10 +50,8 @@ double PairHFRACContact::contact_distance(int i, int j) const
   if (ref_index >= 0) {
     double **ref = atom->darray[ref_index];
     if (ref[i][REF_SET] != 0.0 && ref[j][REF_SET] != 0.0) {
-      double dx = ref[i][REF_X] - ref[j][REF_X];
-      double dy = ref[i][REF_Y] - ref[j][REF_Y];
-      double dz = 0.0;
-      domain->minimum_image(dx, dy, dz);
+      double dx, dy;
+      reference_delta(lmp, ref, i, j, dx, dy);
       dc = std::min(dc, std::sqrt(dx * dx + dy * dy));
     }
   }

@@ -1,0 +1,134 @@
+"""Shared helpers for the HFRAC pytest suite. Run through ./hfrac test, which sets the
+environment (plugin path, lammps module, Open MPI as root)."""
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+TOP = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+sys.path.insert(0, os.path.join(TOP, "python"))
+
+from lammps import lammps  # noqa: E402
+
+BOND_COEFF = "bond_coeff * kn 1.0 0.1 ratio 0.2 epsc 0.003 0.0003 phic 0.005 0.0005 Phi 0.5 seed 4242"
+
+
+def header(data, newton="on", boundary="f f p", bond_style="hfrac/beam", kc=1.0,
+           bond_coeff=BOND_COEFF):
+    """Input lines that read a 2D disc network with the HFRAC styles."""
+    return f"""
+dimension 2
+units lj
+atom_style bpm/sphere
+boundary {boundary}
+newton on {newton}
+comm_modify vel yes
+special_bonds lj 0 1 1 coul 1 1 1
+bond_style {bond_style}
+pair_style hfrac/contact
+read_data {data}
+pair_coeff * * {kc}
+{bond_coeff}
+thermo_style custom step pe ebond epair
+thermo_modify norm no
+"""
+
+
+def new_lmp():
+    return lammps(cmdargs=["-log", "none", "-screen", "none", "-nocite"])
+
+
+def commands(lmp, text):
+    for line in text.strip().splitlines():
+        line = line.strip()
+        if line and not line.startswith("#"):
+            lmp.command(line)
+
+
+def run_lmp(text, tmp_path, np_=1, name="in.test", check=True):
+    """Run the lmp binary (under mpirun when np_ > 1) on an input text; returns the process."""
+    inp = tmp_path / name
+    inp.write_text(text)
+    cmd = ["lmp", "-in", str(inp), "-log", "none", "-nocite"]
+    if np_ > 1:
+        cmd = ["mpirun", "-np", str(np_), "--oversubscribe"] + cmd
+    p = subprocess.run(cmd, cwd=tmp_path, capture_output=True, text=True, timeout=600, env=clean_env())
+    if check and p.returncode != 0:
+        raise AssertionError(f"lmp failed ({p.returncode}):\n{p.stdout[-3000:]}\n{p.stderr[-3000:]}")
+    return p
+
+
+def clean_env():
+    """The environment without the variables of this process's own MPI singleton (set once the
+    lammps module has started MPI), which would break a child mpirun."""
+    keep = ("OMPI_ALLOW_RUN_AS_ROOT", "OMPI_ALLOW_RUN_AS_ROOT_CONFIRM", "OMPI_MCA_rmaps_base_oversubscribe")
+    return {k: v for k, v in os.environ.items()
+            if k in keep or not k.startswith(("OMPI_", "PMIX_", "PRTE_", "OPAL_"))}
+
+
+def lammps_error(text, tmp_path):
+    """Run an input expected to fail; return the ERROR line."""
+    p = run_lmp(text, tmp_path, check=False)
+    assert p.returncode != 0, "expected an error, the run succeeded"
+    lines = [l for l in (p.stdout + p.stderr).splitlines() if l.startswith("ERROR")]
+    assert lines, p.stdout[-2000:] + p.stderr[-2000:]
+    return lines[0]
+
+
+def read_dump_local(path):
+    """Last snapshot of a dump local file as a float array."""
+    rows, block = [], None
+    with open(path) as f:
+        for line in f:
+            if line.startswith("ITEM: ENTRIES"):
+                block = []
+                rows = block
+                continue
+            if line.startswith("ITEM:"):
+                block = None
+                continue
+            if block is not None and line.strip():
+                block.append([float(v) for v in line.split()])
+    return np.array(rows)
+
+
+def read_dump_atoms(path):
+    """Last snapshot of a dump custom file (first column id) sorted by id."""
+    rows, block = [], None
+    with open(path) as f:
+        for line in f:
+            if line.startswith("ITEM: ATOMS"):
+                block = []
+                rows = block
+                continue
+            if line.startswith("ITEM:"):
+                block = None
+                continue
+            if block is not None and line.strip():
+                block.append([float(v) for v in line.split()])
+    a = np.array(rows)
+    return a[np.argsort(a[:, 0])]
+
+
+@pytest.fixture
+def tmp(tmp_path):
+    return tmp_path
+
+
+@pytest.fixture
+def lmps():
+    """Factory of LAMMPS instances. LAMMPS registers a plugin's styles in one live instance only,
+    so making a new instance closes the previous one, and the last is closed after the test."""
+    made = []
+
+    def make():
+        if made:
+            made.pop().close()
+        made.append(new_lmp())
+        return made[-1]
+
+    yield make
+    for lmp in reversed(made):
+        lmp.close()
