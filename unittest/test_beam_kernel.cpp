@@ -176,6 +176,36 @@ TEST(BeamKernel, HashGaussianStatistics)
   EXPECT_NE(hash_positive_gaussian(3, 10, 20, 2, 1.0, 0.1), hash_positive_gaussian(4, 10, 20, 2, 1.0, 0.1));
 }
 
+TEST(BeamKernel, HessianMatchesForceDifferences)
+{
+  std::mt19937_64 rng(11);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  for (int trial = 0; trial < 100; trial++) {
+    const double d0 = 1.0 + 0.3 * u(rng), a0 = 3.0 * u(rng);
+    const BeamConstants c{1.0 + 0.3 * u(rng), 0.2 + 0.1 * u(rng), 1.0 + u(rng)};
+    double q[6] = {0.02 * u(rng), 0.02 * u(rng), 0.05 * u(rng),
+                   d0 * std::cos(a0) + 0.02 * u(rng), d0 * std::sin(a0) + 0.02 * u(rng), 0.05 * u(rng)};
+    auto grad = [&](const double *v, double *g) {
+      BeamResult r;
+      beam_kernel(v[3] - v[0], v[4] - v[1], d0, a0, v[2], v[5], c, r);
+      g[0] = r.f_j[0]; g[1] = r.f_j[1]; g[2] = -r.t_i;    // dU/dq = -force
+      g[3] = -r.f_j[0]; g[4] = -r.f_j[1]; g[5] = -r.t_j;
+    };
+    double H[36];
+    beam_hessian(q[3] - q[0], q[4] - q[1], d0, a0, q[2], q[5], c, H);
+    const double h = 1e-6;
+    for (int k = 0; k < 6; k++) {
+      double qp[6], qm[6], gp[6], gm[6];
+      for (int m = 0; m < 6; m++) qp[m] = qm[m] = q[m];
+      qp[k] += h;
+      qm[k] -= h;
+      grad(qp, gp);
+      grad(qm, gm);
+      for (int m = 0; m < 6; m++) ASSERT_NEAR(H[6 * m + k], (gp[m] - gm[m]) / (2 * h), 1e-6 * c.kn);
+    }
+  }
+}
+
 TEST(BeamKernel, WrapAngle)
 {
   EXPECT_NEAR(wrap_angle(3 * PI + 0.1), -PI + 0.1, 1e-12);

@@ -85,6 +85,52 @@ namespace HFRAC_NS {
     out.energy = 0.5 * c.kn * stretch * stretch + d * bend;
   }
 
+  /* Exact Hessian of the beam energy (second derivatives of beam_kernel's energy) in the order
+     (x_i, y_i, theta_i, x_j, y_j, theta_j), row-major 6 x 6. Used by the Newton relaxation. */
+  inline void beam_hessian(double rx, double ry, double d0, double alpha0, double dth_i,
+                           double dth_j, const BeamConstants &c, double *H)
+  {
+    const double d = std::sqrt(rx * rx + ry * ry);
+    const double n[2] = {rx / d, ry / d}, s[2] = {-ry / d, rx / d};
+    const double dalpha = wrap_angle(std::atan2(ry, rx) - alpha0);
+    const double pi_ = wrap_angle(dth_i - dalpha), pj = wrap_angle(dth_j - dalpha);
+    const double a = 4.0 + c.Phi, b = 2.0 - c.Phi;
+    const double B = (c.ks / 24.0) * (a * (pi_ * pi_ + pj * pj) + 2.0 * b * pi_ * pj);
+    const double Bi = (c.ks / 12.0) * (a * pi_ + b * pj), Bj = (c.ks / 12.0) * (a * pj + b * pi_);
+    const double Bii = c.ks * a / 12.0, Bij = c.ks * b / 12.0;
+    // partial derivatives of U(d, alpha, theta_i, theta_j)
+    const double Ud = c.kn * (d - d0) + B, Ua = -d * (Bi + Bj);
+    const double Udd = c.kn, Uda = -(Bi + Bj), Udi = Bi, Udj = Bj;
+    const double Uaa = d * (2.0 * Bii + 2.0 * Bij), Uai = -d * (Bii + Bij), Uaj = -d * (Bij + Bii);
+    const double Uii = d * Bii, Uij = d * Bij, Ujj = d * Bii;
+    double Hrr[2][2], Hri[2], Hrj[2];
+    for (int p = 0; p < 2; p++) {
+      for (int q = 0; q < 2; q++)
+        Hrr[p][q] = Udd * n[p] * n[q] + (Uda / d - Ua / (d * d)) * (n[p] * s[q] + s[p] * n[q]) +
+            (Uaa / (d * d) + Ud / d) * s[p] * s[q];
+      Hri[p] = Udi * n[p] + Uai * s[p] / d;
+      Hrj[p] = Udj * n[p] + Uaj * s[p] / d;
+    }
+    // r = x_j - x_i: d/dx_i = -d/dr, d/dx_j = +d/dr
+    for (int k = 0; k < 36; k++) H[k] = 0.0;
+    auto at = [H](int r, int q) -> double & { return H[6 * r + q]; };
+    for (int p = 0; p < 2; p++) {
+      for (int q = 0; q < 2; q++) {
+        at(p, q) = Hrr[p][q];
+        at(3 + p, 3 + q) = Hrr[p][q];
+        at(p, 3 + q) = -Hrr[p][q];
+        at(3 + p, q) = -Hrr[p][q];
+      }
+      at(p, 2) = at(2, p) = -Hri[p];
+      at(3 + p, 2) = at(2, 3 + p) = Hri[p];
+      at(p, 5) = at(5, p) = -Hrj[p];
+      at(3 + p, 5) = at(5, 3 + p) = Hrj[p];
+    }
+    at(2, 2) = Uii;
+    at(5, 5) = Ujj;
+    at(2, 5) = at(5, 2) = Uij;
+  }
+
   // eq. 3: tau = (eps / eps_c)^2 + max(|phi_i|, |phi_j|) / phi_c; with compression off only
   // tensile strain counts
   inline double beam_overload(const BeamResult &r, double eps_c, double phi_c, bool compression)
