@@ -63,14 +63,7 @@ BondHFRACBeam::~BondHFRACBeam()
 
 /* ---------------------------------------------------------------------- */
 
-double BondHFRACBeam::evaluate(int i1, int i2, int type, BeamResult &res, int &lo, int &hi)
-{
-  double kn, epsc, phic;
-  return evaluate(i1, i2, type, res, lo, hi, kn, epsc, phic);
-}
-
-double BondHFRACBeam::evaluate(int i1, int i2, int type, BeamResult &res, int &lo, int &hi,
-                               double &kn, double &epsc, double &phic)
+void BondHFRACBeam::beam_input(int i1, int i2, int type, BeamInput &in, int &lo, int &hi)
 {
   tagint *tag = atom->tag;
   lo = i1;
@@ -85,25 +78,48 @@ double BondHFRACBeam::evaluate(int i1, int i2, int type, BeamResult &res, int &l
 
   double dx0, dy0;
   reference_delta(lmp, ref, lo, hi, dx0, dy0);
-  const double alpha0 = std::atan2(dy0, dx0);
-  const double d0 =
-      d0_radii ? atom->radius[lo] + atom->radius[hi] : std::sqrt(dx0 * dx0 + dy0 * dy0);
+  in.alpha0 = std::atan2(dy0, dx0);
+  in.d0 = d0_radii ? atom->radius[lo] + atom->radius[hi] : std::sqrt(dx0 * dx0 + dy0 * dy0);
+  in.rx = x[hi][0] - x[lo][0];
+  in.ry = x[hi][1] - x[lo][1];
+  in.dth_i = quat_angle_z(quat[lo]) - ref[lo][REF_THETA];
+  in.dth_j = quat_angle_z(quat[hi]) - ref[hi][REF_THETA];
 
   const uint64_t s = (uint64_t) seed[type];
   const uint64_t tlo = (uint64_t) tag[lo], thi = (uint64_t) tag[hi];
-  BeamConstants c;
-  c.kn = hash_positive_gaussian(s, tlo, thi, STREAM_KN, kn_mean[type], kn_sd[type]);
-  c.ks = ratio[type] * c.kn;
-  c.Phi = Phi[type];
+  in.c.kn = hash_positive_gaussian(s, tlo, thi, STREAM_KN, kn_mean[type], kn_sd[type]);
+  in.c.ks = ratio[type] * in.c.kn;
+  in.c.Phi = Phi[type];
+  in.epsc = hash_positive_gaussian(s, tlo, thi, STREAM_EPSC, epsc_mean[type], epsc_sd[type]);
+  in.phic = hash_positive_gaussian(s, tlo, thi, STREAM_PHIC, phic_mean[type], phic_sd[type]);
+}
 
-  const double dth_lo = quat_angle_z(quat[lo]) - ref[lo][REF_THETA];
-  const double dth_hi = quat_angle_z(quat[hi]) - ref[hi][REF_THETA];
-  beam_kernel(x[hi][0] - x[lo][0], x[hi][1] - x[lo][1], d0, alpha0, dth_lo, dth_hi, c, res);
+double BondHFRACBeam::overload(const BeamInput &in, const BeamResult &res) const
+{
+  return beam_overload(res, in.epsc, in.phic, compression != 0);
+}
 
-  kn = c.kn;
-  epsc = hash_positive_gaussian(s, tlo, thi, STREAM_EPSC, epsc_mean[type], epsc_sd[type]);
-  phic = hash_positive_gaussian(s, tlo, thi, STREAM_PHIC, phic_mean[type], phic_sd[type]);
-  return beam_overload(res, epsc, phic, compression != 0);
+double BondHFRACBeam::evaluate(int i1, int i2, int type, BeamResult &res, int &lo, int &hi)
+{
+  BeamInput in;
+  beam_input(i1, i2, type, in, lo, hi);
+  beam_kernel(in.rx, in.ry, in.d0, in.alpha0, in.dth_i, in.dth_j, in.c, res);
+  return overload(in, res);
+}
+
+// means over bond types, weighted equally: scales for the relaxation's residual
+double BondHFRACBeam::mean_kn() const
+{
+  double s = 0.0;
+  for (int i = 1; i <= atom->nbondtypes; i++) s += kn_mean[i];
+  return s / atom->nbondtypes;
+}
+
+double BondHFRACBeam::mean_epsc() const
+{
+  double s = 0.0;
+  for (int i = 1; i <= atom->nbondtypes; i++) s += epsc_mean[i];
+  return s / atom->nbondtypes;
 }
 
 /* ---------------------------------------------------------------------- */
@@ -177,7 +193,8 @@ void BondHFRACBeam::settings(int narg, char **arg)
       else if (strcmp(arg[iarg + 1], "radii") == 0)
         d0_radii = 1;
       else
-        error->all(FLERR, iarg + 2, "Unknown bond_style hfrac/beam d0 value {}: use initial or radii",
+        error->all(FLERR, iarg + 2,
+                   "Unknown bond_style hfrac/beam d0 value {}: use initial or radii",
                    arg[iarg + 1]);
       iarg += 2;
     } else if (strcmp(arg[iarg], "compression") == 0) {
@@ -202,8 +219,8 @@ void BondHFRACBeam::coeff(int narg, char **arg)
   int ilo, ihi;
   utils::bounds(FLERR, arg[0], 1, atom->nbondtypes, ilo, ihi, error);
 
-  double kn_m = 1.0, kn_s = 0.0, ks_ratio = 0.2, ec_m = 0.003, ec_s = 0.0, pc_m = 0.005,
-         pc_s = 0.0, phi_shear = 0.0;
+  double kn_m = 1.0, kn_s = 0.0, ks_ratio = 0.2, ec_m = 0.003, ec_s = 0.0, pc_m = 0.005, pc_s = 0.0,
+         phi_shear = 0.0;
   int seed_one = 12345;
 
   auto need = [&](int iarg, int n, const char *kw) {
@@ -360,7 +377,8 @@ void BondHFRACBeam::read_restart_settings(FILE *fp)
 void BondHFRACBeam::write_data(FILE *fp)
 {
   for (int i = 1; i <= atom->nbondtypes; i++)
-    fmt::print(fp, "{} kn {:.17g} {:.17g} ratio {:.17g} epsc {:.17g} {:.17g} phic {:.17g} {:.17g} "
+    fmt::print(fp,
+               "{} kn {:.17g} {:.17g} ratio {:.17g} epsc {:.17g} {:.17g} phic {:.17g} {:.17g} "
                "Phi {:.17g} seed {}\n",
                i, kn_mean[i], kn_sd[i], ratio[i], epsc_mean[i], epsc_sd[i], phic_mean[i],
                phic_sd[i], Phi[i], seed[i]);
@@ -370,19 +388,21 @@ void BondHFRACBeam::write_data(FILE *fp)
 
 double BondHFRACBeam::single(int type, double /*rsq*/, int i, int j, double &fforce)
 {
+  BeamInput in;
   BeamResult res;
   int lo, hi;
-  double kn, epsc, phic;
-  const double tau = evaluate(i, j, type, res, lo, hi, kn, epsc, phic);
+  beam_input(i, j, type, in, lo, hi);
+  beam_kernel(in.rx, in.ry, in.d0, in.alpha0, in.dth_i, in.dth_j, in.c, res);
+  const double tau = overload(in, res);
   // force on i is fforce * (x_i - x_j): the normal part of the beam force
   fforce = -res.fn / res.d;
   svector[0] = res.strain;
   svector[1] = (lo == i) ? res.phi_i : res.phi_j;
   svector[2] = (lo == i) ? res.phi_j : res.phi_i;
   svector[3] = tau;
-  svector[4] = kn;
-  svector[5] = epsc;
-  svector[6] = phic;
+  svector[4] = in.c.kn;
+  svector[5] = in.epsc;
+  svector[6] = in.phic;
   return res.energy;
 }
 

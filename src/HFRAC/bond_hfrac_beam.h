@@ -15,8 +15,9 @@ BondStyle(hfrac/beam,BondHFRACBeam);
 
 namespace LAMMPS_NS {
 namespace HFRAC_NS {
+  struct BeamInput;
   struct BeamResult;
-}
+}    // namespace HFRAC_NS
 
 class BondHFRACBeam : public Bond {
  public:
@@ -35,20 +36,22 @@ class BondHFRACBeam : public Bond {
   double single(int, double, int, int, double &) override;
   void *extract(const char *, int &) override;
 
-  // the beam between local atoms i1 and i2 (ordered internally by tag, lower tag first:
-  // the result is for that order and lo/hi say which index is which); returns eq. 3's tau
+  // inputs of the beam between local atoms i1 and i2, ordered by tag (lower tag first; lo and
+  // hi say which local index is which)
+  void beam_input(int i1, int i2, int type, HFRAC_NS::BeamInput &in, int &lo, int &hi);
+  // forces, torques and energy of that beam; returns eq. 3's tau
   double evaluate(int i1, int i2, int type, HFRAC_NS::BeamResult &res, int &lo, int &hi);
-  // the same, also giving the bond's random constants k_n, eps_c and phi_c
-  double evaluate(int i1, int i2, int type, HFRAC_NS::BeamResult &res, int &lo, int &hi,
-                  double &kn, double &epsc, double &phic);
+  double overload(const HFRAC_NS::BeamInput &in, const HFRAC_NS::BeamResult &res) const;
+  double mean_kn() const;
+  double mean_epsc() const;
 
  protected:
   double *kn_mean, *kn_sd, *ratio, *epsc_mean, *epsc_sd, *phic_mean, *phic_sd, *Phi;
   int *seed;
-  int d0_radii;          // 1: stress-free length r_i + r_j; 0: reference centre distance
-  int compression;       // 1: compressive strain counts in eq. 3
-  int ref_index;         // index of the reference array in atom->darray
-  double max_length;     // longest bond at init, for the communication cutoff check
+  int d0_radii;         // 1: stress-free length r_i + r_j; 0: reference centre distance
+  int compression;      // 1: compressive strain counts in eq. 3
+  int ref_index;        // index of the reference array in atom->darray
+  double max_length;    // longest bond at init, for the communication cutoff check
 
   void allocate();
 };

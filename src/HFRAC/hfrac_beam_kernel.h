@@ -25,7 +25,10 @@ namespace HFRAC_NS {
   }
 
   // rotation angle about z of a unit quaternion (w, x, y, z) that rotates about z
-  inline double quat_angle_z(const double *q) { return 2.0 * std::atan2(q[3], q[0]); }
+  inline double quat_angle_z(const double *q)
+  {
+    return 2.0 * std::atan2(q[3], q[0]);
+  }
 
   struct BeamConstants {
     double kn;     // normal stiffness (force / length)
@@ -33,12 +36,21 @@ namespace HFRAC_NS {
     double Phi;    // shear-deformation factor of eq. 2
   };
 
+  // The inputs of one beam: geometry relative to the reference state and its constants
+  struct BeamInput {
+    double rx, ry;          // x_j - x_i
+    double d0, alpha0;      // stress-free length and reference chord angle
+    double dth_i, dth_j;    // disc rotations since the reference state
+    BeamConstants c;
+    double epsc, phic;    // eq. 3 thresholds
+  };
+
   // Everything the kernel gives for one beam i-j. The force is the one on j (on i it is the
   // opposite); torques are about z. phi_i, phi_j are the disc rotations measured against the
   // rotation of the chord: phi = (theta - theta0) - (alpha - alpha0).
   struct BeamResult {
-    double d;           // current centre distance
-    double strain;      // (d - d0) / d0
+    double d;         // current centre distance
+    double strain;    // (d - d0) / d0
     double phi_i, phi_j;
     double fn;          // normal force, positive in tension: k_n (d - d0) + U_bend / d
     double fs;          // shear force (M_i + M_j) / d = k_s (phi_i + phi_j) / 2, eq. 1
@@ -113,7 +125,9 @@ namespace HFRAC_NS {
     }
     // r = x_j - x_i: d/dx_i = -d/dr, d/dx_j = +d/dr
     for (int k = 0; k < 36; k++) H[k] = 0.0;
-    auto at = [H](int r, int q) -> double & { return H[6 * r + q]; };
+    auto at = [H](int r, int q) -> double & {
+      return H[6 * r + q];
+    };
     for (int p = 0; p < 2; p++) {
       for (int q = 0; q < 2; q++) {
         at(p, q) = Hrr[p][q];

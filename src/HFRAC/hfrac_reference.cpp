@@ -24,8 +24,8 @@ int HFRAC_NS::reference_index(LAMMPS *lmp)
     index = lmp->atom->find_custom(REF_NAME, flag, cols);
   }
   if (index < 0 || flag != 1 || cols != REF_NCOL)
-    lmp->error->all(FLERR, "HFRAC reference array {} must be a d2 array with {} columns",
-                    REF_NAME, REF_NCOL);
+    lmp->error->all(FLERR, "HFRAC reference array {} must be a d2 array with {} columns", REF_NAME,
+                    REF_NCOL);
   return index;
 }
 

@@ -6,6 +6,7 @@
 #include "version.h"
 
 #include "bond_hfrac_beam.h"
+#include "fix_hfrac_relax.h"
 #include "pair_hfrac_contact.h"
 
 using namespace LAMMPS_NS;
@@ -18,6 +19,11 @@ static Bond *beam_creator(LAMMPS *lmp)
 static Pair *contact_creator(LAMMPS *lmp)
 {
   return new PairHFRACContact(lmp);
+}
+
+static Fix *relax_creator(LAMMPS *lmp, int argc, char **argv)
+{
+  return new FixHFRACRelax(lmp, argc, argv);
 }
 
 extern "C" void lammpsplugin_init(void *lmp, void *handle, void *regfunc)
@@ -38,5 +44,11 @@ extern "C" void lammpsplugin_init(void *lmp, void *handle, void *regfunc)
   plugin.name = "hfrac/contact";
   plugin.info = "HFRAC linear repulsion of unbonded discs";
   plugin.creator.v1 = (lammpsplugin_factory1 *) &contact_creator;
+  (*register_plugin)(&plugin, lmp);
+
+  plugin.style = "fix";
+  plugin.name = "hfrac/relax";
+  plugin.info = "HFRAC quasi-static relaxation and one-beam-at-a-time breaking";
+  plugin.creator.v2 = (lammpsplugin_factory2 *) &relax_creator;
   (*register_plugin)(&plugin, lmp);
 }

@@ -162,7 +162,8 @@ void PairHFRACContact::init_style()
     error->all(FLERR, "Pair style hfrac/contact requires dimension 2 (3d is not implemented)");
   if (!atom->radius_flag) error->all(FLERR, "Pair style hfrac/contact requires per-atom radius");
   if (atom->molecular != Atom::ATOMIC && force->special_lj[1] != 0.0)
-    error->all(FLERR, "Pair style hfrac/contact requires special_bonds lj 0 1 1 so that bonded "
+    error->all(FLERR,
+               "Pair style hfrac/contact requires special_bonds lj 0 1 1 so that bonded "
                "discs feel only their beam");
 
   ref_index = reference_index(lmp);

@@ -32,6 +32,7 @@ class PairHFRACContact : public Pair {
 
   // contact distance of local atoms i, j: r_i + r_j, or the reference distance if smaller
   double contact_distance(int i, int j) const;
+  double stiffness(int itype, int jtype) const { return kc[itype][jtype]; }
 
  protected:
   double **kc;

@@ -1,0 +1,901 @@
+/* ----------------------------------------------------------------------
+   HFRAC: quasi-static relaxation and one-beam-at-a-time breaking.
+
+   Relaxation moves the discs of the fix group (positions and rotations; the other
+   discs are held where they are, e.g. by fix move) until every force and torque is
+   below tol times a typical breaking force f_ref = k_n d eps_c (torques: f_ref d),
+   using LAMMPS's own force computation, communication and reneighboring.
+
+   method newton (default): Newton iterations on the exact tangent stiffness of the
+     beams (hfrac_beam_kernel.h) and contacts. The elements are gathered to rank 0,
+     which assembles the sparse matrix in a fixed pattern and solves with conjugate
+     gradients preconditioned by a sparse LDL^T factorisation (Eigen) of an earlier
+     matrix. A broken beam changes the matrix by rank 3, so the old factor remains an
+     excellent preconditioner and is refreshed only when CG needs more than
+     refactor iterations. Shortcut (documented): the linear solve is serial on rank 0.
+   method fire, cg: force-only baselines (FIRE of Bitzek et al. 2006, Polak-Ribiere
+     CG with a secant line search), fully parallel.
+------------------------------------------------------------------------- */
+
+#include "fix_hfrac_relax.h"
+
+#include "atom.h"
+#include "bond_hfrac_beam.h"
+#include "comm.h"
+#include "domain.h"
+#include "error.h"
+#include "force.h"
+#include "hfrac_beam_kernel.h"
+#include "memory.h"
+#include "modify.h"
+#include "neigh_list.h"
+#include "neighbor.h"
+#include "pair.h"
+#include "pair_hfrac_contact.h"
+#include "update.h"
+
+#include <Eigen/SparseCholesky>
+#include <Eigen/SparseCore>
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+#include <map>
+
+using namespace LAMMPS_NS;
+using namespace FixConst;
+using namespace HFRAC_NS;
+
+static constexpr int NVECTOR = 7;
+static constexpr int ELEM = 38;    // element: two mobile indices and a 6 x 6 block
+static constexpr double REGULARISE = 1e-10;
+
+/* ---------------------------------------------------------------------- */
+
+struct FixHFRACRelax::Solver {
+  using SpMat = Eigen::SparseMatrix<double>;
+  SpMat K;
+  Eigen::SimplicialLDLT<SpMat> ldlt;
+  bool have_factor = false, have_pattern = false;
+  std::vector<std::pair<int, int>> blocks;    // block pattern (a <= b)
+
+  // position of entry (row, col) in K's value array, -1 if not in the pattern
+  long find(int row, int col) const
+  {
+    const int *outer = K.outerIndexPtr();
+    const int *inner = K.innerIndexPtr();
+    const int *p = std::lower_bound(inner + outer[col], inner + outer[col + 1], row);
+    if (p == inner + outer[col + 1] || *p != row) return -1;
+    return p - inner;
+  }
+
+  void build_pattern(int n, const std::vector<double> &e, size_t nelem)
+  {
+    std::vector<Eigen::Triplet<double>> t;
+    t.reserve(9 * (n + 4 * nelem));
+    for (int a = 0; a < n; a++)
+      for (int p = 0; p < 3; p++)
+        for (int q = 0; q < 3; q++) t.emplace_back(3 * a + p, 3 * a + q, 0.0);
+    for (size_t k = 0; k < nelem; k++) {
+      const int a = (int) e[ELEM * k], b = (int) e[ELEM * k + 1];
+      if (a < 0 || b < 0) continue;
+      for (int p = 0; p < 3; p++)
+        for (int q = 0; q < 3; q++) {
+          t.emplace_back(3 * a + p, 3 * b + q, 0.0);
+          t.emplace_back(3 * b + p, 3 * a + q, 0.0);
+        }
+    }
+    K.resize(3 * n, 3 * n);
+    K.setFromTriplets(t.begin(), t.end());
+    K.makeCompressed();
+    ldlt.analyzePattern(K);
+    have_pattern = true;
+    have_factor = false;
+  }
+
+  // fill K from the elements; false if an element lies outside the pattern
+  bool fill(int n, const std::vector<double> &e, size_t nelem, double reg)
+  {
+    double *v = K.valuePtr();
+    std::fill(v, v + K.nonZeros(), 0.0);
+    for (size_t k = 0; k < nelem; k++) {
+      const double *el = &e[ELEM * k];
+      const int idx[2] = {(int) el[0], (int) el[1]};
+      const double *H = el + 2;
+      for (int A = 0; A < 2; A++) {
+        if (idx[A] < 0) continue;
+        for (int B = 0; B < 2; B++) {
+          if (idx[B] < 0) continue;
+          for (int q = 0; q < 3; q++) {
+            const int col = 3 * idx[B] + q;
+            const long pos = find(3 * idx[A], col);
+            if (pos < 0) return false;
+            // rows 3a..3a+2 are contiguous in the column
+            for (int p = 0; p < 3; p++) v[pos + p] += H[6 * (3 * A + p) + 3 * B + q];
+          }
+        }
+      }
+    }
+    for (int r = 0; r < 3 * n; r++) v[find(r, r)] += reg;
+    return true;
+  }
+};
+
+/* ---------------------------------------------------------------------- */
+
+FixHFRACRelax::FixHFRACRelax(LAMMPS *_lmp, int narg, char **arg) :
+    Fix(_lmp, narg, arg), logname(nullptr), logfp(nullptr), beam(nullptr), contact(nullptr),
+    solver(nullptr), reneighbor_next(false), fscale(1.0), lscale(1.0), nmobile(0), nbroken(0),
+    step_breaks(0), step_relax(0), step_iter(0), step_linear(0), step_factor(0), last_iter(0),
+    last_residual(0.0)
+{
+  method = NEWTON;
+  breakflag = 1;
+  maxiter = -1;
+  maxbreak = 1000000000;
+  setupflag = 1;
+  refactor_iters = 30;
+  tol = 1e-6;
+  dtmax = 0.0;
+
+  int iarg = 3;
+  while (iarg < narg) {
+    auto need = [&](const char *kw) {
+      if (iarg + 2 > narg)
+        utils::missing_cmd_args(FLERR, fmt::format("fix hfrac/relax {}", kw), error);
+    };
+    if (strcmp(arg[iarg], "tol") == 0) {
+      need("tol");
+      tol = utils::numeric(FLERR, arg[iarg + 1], false, lmp);
+      if (tol <= 0.0) error->all(FLERR, iarg + 1, "Fix hfrac/relax tol must be > 0, not {}", tol);
+    } else if (strcmp(arg[iarg], "method") == 0) {
+      need("method");
+      if (strcmp(arg[iarg + 1], "newton") == 0)
+        method = NEWTON;
+      else if (strcmp(arg[iarg + 1], "fire") == 0)
+        method = FIRE;
+      else if (strcmp(arg[iarg + 1], "cg") == 0)
+        method = CG;
+      else
+        error->all(FLERR, iarg + 1, "Unknown fix hfrac/relax method {}: use newton, fire or cg",
+                   arg[iarg + 1]);
+    } else if (strcmp(arg[iarg], "maxiter") == 0) {
+      need("maxiter");
+      maxiter = utils::inumeric(FLERR, arg[iarg + 1], false, lmp);
+      if (maxiter < 1) error->all(FLERR, iarg + 1, "Fix hfrac/relax maxiter must be >= 1");
+    } else if (strcmp(arg[iarg], "break") == 0) {
+      need("break");
+      breakflag = utils::logical(FLERR, arg[iarg + 1], false, lmp);
+    } else if (strcmp(arg[iarg], "maxbreak") == 0) {
+      need("maxbreak");
+      maxbreak = utils::inumeric(FLERR, arg[iarg + 1], false, lmp);
+      if (maxbreak < 0) error->all(FLERR, iarg + 1, "Fix hfrac/relax maxbreak must be >= 0");
+    } else if (strcmp(arg[iarg], "setup") == 0) {
+      need("setup");
+      setupflag = utils::logical(FLERR, arg[iarg + 1], false, lmp);
+    } else if (strcmp(arg[iarg], "refactor") == 0) {
+      need("refactor");
+      refactor_iters = utils::inumeric(FLERR, arg[iarg + 1], false, lmp);
+      if (refactor_iters < 1) error->all(FLERR, iarg + 1, "Fix hfrac/relax refactor must be >= 1");
+    } else if (strcmp(arg[iarg], "dtmax") == 0) {
+      need("dtmax");
+      dtmax = utils::numeric(FLERR, arg[iarg + 1], false, lmp);
+      if (dtmax <= 0.0) error->all(FLERR, iarg + 1, "Fix hfrac/relax dtmax must be > 0");
+    } else if (strcmp(arg[iarg], "log") == 0) {
+      need("log");
+      delete[] logname;
+      logname = utils::strdup(arg[iarg + 1]);
+    } else
+      error->all(FLERR, iarg, "Unknown fix hfrac/relax keyword {}", arg[iarg]);
+    iarg += 2;
+  }
+  if (maxiter < 0) maxiter = (method == NEWTON) ? 100 : 1000000;
+
+  scalar_flag = 1;
+  vector_flag = 1;
+  size_vector = NVECTOR;
+  global_freq = 1;
+  extscalar = 0;
+  extvector = 0;
+  restart_global = 1;
+
+  if (logname && comm->me == 0) {
+    logfp = fopen(logname, "w");
+    if (!logfp)
+      error->one(FLERR, "Cannot open fix hfrac/relax log file {}: {}", logname,
+                 utils::getsyserror());
+    fmt::print(logfp, "# step tag1 tag2 tau x y strain phi broken\n");
+    fflush(logfp);
+  }
+  if (method == NEWTON) solver = new Solver;
+}
+
+FixHFRACRelax::~FixHFRACRelax()
+{
+  if (logfp) fclose(logfp);
+  delete[] logname;
+  delete solver;
+}
+
+int FixHFRACRelax::setmask()
+{
+  return POST_FORCE;
+}
+
+/* ---------------------------------------------------------------------- */
+
+void FixHFRACRelax::init()
+{
+  beam = dynamic_cast<BondHFRACBeam *>(force->bond);
+  if (!beam) error->all(FLERR, "Fix hfrac/relax requires bond_style hfrac/beam");
+  contact = force->pair ? dynamic_cast<PairHFRACContact *>(force->pair) : nullptr;
+  if (force->pair && !contact)
+    error->all(FLERR, "Fix hfrac/relax supports pair_style hfrac/contact only, not {}",
+               force->pair_style);
+  if (domain->dimension != 2) error->all(FLERR, "Fix hfrac/relax requires dimension 2");
+  if (atom->tag_enable == 0 || !atom->map_style)
+    error->all(FLERR, "Fix hfrac/relax requires atom IDs and an atom map");
+  if (domain->triclinic) error->all(FLERR, "Fix hfrac/relax does not support triclinic boxes");
+  for (auto &ifix : modify->get_fix_list())
+    if (ifix != this && ifix->igroup == igroup && ifix->time_integrate)
+      error->all(FLERR, "Fix hfrac/relax group must not also be integrated by fix {} {}", ifix->id,
+                 ifix->style);
+}
+
+void FixHFRACRelax::setup(int vflag)
+{
+  // typical breaking force and bond length, for the residual
+  double lsum = 0.0, nb = 0.0;
+  double **x = atom->x;
+  for (int i = 0; i < atom->nlocal; i++)
+    for (int m = 0; m < atom->num_bond[i]; m++) {
+      const int j = atom->map(atom->bond_atom[i][m]);
+      if (j < 0 || atom->bond_type[i][m] <= 0) continue;
+      lsum += std::sqrt((x[j][0] - x[i][0]) * (x[j][0] - x[i][0]) +
+                        (x[j][1] - x[i][1]) * (x[j][1] - x[i][1]));
+      nb += 1.0;
+    }
+  double loc[2] = {lsum, nb}, tot[2];
+  MPI_Allreduce(loc, tot, 2, MPI_DOUBLE, MPI_SUM, world);
+  lscale = tot[1] > 0.0 ? tot[0] / tot[1] : 1.0;
+  fscale = beam->mean_kn() * lscale * beam->mean_epsc();
+  if (dtmax <= 0.0) dtmax = 0.4 / std::sqrt(beam->mean_kn());
+  if (method == NEWTON) build_mobile_index();
+
+  step_breaks = step_relax = step_iter = step_linear = step_factor = 0;
+  if (setupflag) relax_and_break(vflag);
+}
+
+void FixHFRACRelax::post_force(int vflag)
+{
+  step_breaks = step_relax = step_iter = step_linear = step_factor = 0;
+  relax_and_break(vflag);
+}
+
+/* ---------------------------------------------------------------------- */
+
+int FixHFRACRelax::relax_and_break(int vflag)
+{
+  int nb = 0;
+  last_iter = relax();
+  while (breakflag && nb < maxbreak && break_worst()) {
+    nb++;
+    last_iter = relax();
+  }
+  energy_force(vflag);    // leave forces and virial of the final state for output
+  last_residual = residual();
+  // velocities were scratch space of the force-only methods
+  for (int i = 0; i < atom->nlocal; i++)
+    if (atom->mask[i] & groupbit) {
+      atom->v[i][0] = atom->v[i][1] = atom->v[i][2] = 0.0;
+      atom->omega[i][0] = atom->omega[i][1] = atom->omega[i][2] = 0.0;
+    }
+  return nb;
+}
+
+int FixHFRACRelax::relax()
+{
+  step_relax++;
+  int it = 0;
+  if (method == NEWTON)
+    it = relax_newton();
+  else if (method == FIRE)
+    it = relax_fire();
+  else
+    it = relax_cg();
+  step_iter += it;
+  return it;
+}
+
+/* ----------------------------------------------------------------------
+   forces as Min::energy_force() computes them, without the minimizer fixes
+------------------------------------------------------------------------- */
+
+double FixHFRACRelax::energy_force(int vflag)
+{
+  if (reneighbor_next || neighbor->check_distance()) {
+    domain->pbc();
+    comm->exchange();
+    comm->borders();
+    neighbor->build(1);
+    reneighbor_next = false;
+  } else {
+    comm->forward_comm();
+  }
+  int n = atom->nlocal;
+  if (force->newton) n += atom->nghost;
+  if (n) {
+    memset(&atom->f[0][0], 0, 3 * n * sizeof(double));
+    memset(&atom->torque[0][0], 0, 3 * n * sizeof(double));
+  }
+  if (force->pair) force->pair->compute(1, vflag);
+  force->bond->compute(1, vflag);
+  if (force->newton) comm->reverse_comm();
+  for (auto &ifix : modify->get_fix_list())
+    if (ifix != this && (ifix->setmask() & POST_FORCE)) ifix->post_force(vflag);
+
+  double e = force->bond->energy + (force->pair ? force->pair->eng_vdwl : 0.0), etot;
+  MPI_Allreduce(&e, &etot, 1, MPI_DOUBLE, MPI_SUM, world);
+  return etot;
+}
+
+double FixHFRACRelax::residual()
+{
+  double r = 0.0;
+  double **f = atom->f, **t = atom->torque;
+  const double tscale = 1.0 / lscale;
+  for (int i = 0; i < atom->nlocal; i++)
+    if (atom->mask[i] & groupbit)
+      r = std::max({r, std::fabs(f[i][0]), std::fabs(f[i][1]), std::fabs(t[i][2]) * tscale});
+  double rall;
+  MPI_Allreduce(&r, &rall, 1, MPI_DOUBLE, MPI_MAX, world);
+  return rall / fscale;
+}
+
+void FixHFRACRelax::rotate(int i, double dtheta)
+{
+  double *q = atom->quat[i];
+  const double th = quat_angle_z(q) + dtheta;
+  q[0] = std::cos(0.5 * th);
+  q[1] = q[2] = 0.0;
+  q[3] = std::sin(0.5 * th);
+}
+
+/* ----------------------------------------------------------------------
+   Newton
+------------------------------------------------------------------------- */
+
+void FixHFRACRelax::build_mobile_index()
+{
+  std::vector<tagint> mine;
+  for (int i = 0; i < atom->nlocal; i++)
+    if (atom->mask[i] & groupbit) mine.push_back(atom->tag[i]);
+  int nme = mine.size();
+  std::vector<int> counts(comm->nprocs), displs(comm->nprocs, 0);
+  MPI_Allgather(&nme, 1, MPI_INT, counts.data(), 1, MPI_INT, world);
+  for (int p = 1; p < comm->nprocs; p++) displs[p] = displs[p - 1] + counts[p - 1];
+  nmobile = displs.back() + counts.back();
+  std::vector<tagint> all(nmobile);
+  MPI_Allgatherv(mine.data(), nme, MPI_LMP_TAGINT, all.data(), counts.data(), displs.data(),
+                 MPI_LMP_TAGINT, world);
+  std::sort(all.begin(), all.end());
+  mobile_index.assign(atom->map_tag_max + 1, -1);
+  for (int k = 0; k < nmobile; k++) mobile_index[all[k]] = k;
+  solver->have_pattern = solver->have_factor = false;
+}
+
+// elements (beams and contacts) counted once over all ranks
+void FixHFRACRelax::assemble_local(std::vector<double> &elems)
+{
+  elems.clear();
+  tagint *tag = atom->tag;
+  const int nlocal = atom->nlocal;
+  const int newton_bond = force->newton_bond;
+  double el[ELEM];
+  auto push = [&](int i, int j) {
+    el[0] = mobile_index[tag[i]];
+    el[1] = mobile_index[tag[j]];
+    if (el[0] < 0 && el[1] < 0) return;
+    elems.insert(elems.end(), el, el + ELEM);
+  };
+
+  int **bondlist = neighbor->bondlist;
+  for (int n = 0; n < neighbor->nbondlist; n++) {
+    const int type = bondlist[n][2];
+    if (type <= 0) continue;
+    BeamInput in;
+    int lo, hi;
+    beam->beam_input(bondlist[n][0], bondlist[n][1], type, in, lo, hi);
+    if (!newton_bond && lo >= nlocal) continue;    // the bond is also on the rank owning lo
+    beam_hessian(in.rx, in.ry, in.d0, in.alpha0, in.dth_i, in.dth_j, in.c, el + 2);
+    push(lo, hi);
+  }
+
+  if (!contact) return;
+  NeighList *list = contact->list;
+  double **x = atom->x;
+  int *type = atom->type;
+  for (int ii = 0; ii < list->inum; ii++) {
+    const int i = list->ilist[ii];
+    for (int jj = 0; jj < list->numneigh[i]; jj++) {
+      int j = list->firstneigh[i][jj];
+      if (force->special_lj[(j >> SBBITS) & 3] == 0.0) continue;
+      j &= NEIGHMASK;
+      if (j >= nlocal && !force->newton_pair && tag[j] < tag[i]) continue;
+      const double dx = x[j][0] - x[i][0], dy = x[j][1] - x[i][1];
+      const double r2 = dx * dx + dy * dy, dc = contact->contact_distance(i, j);
+      if (r2 >= dc * dc) continue;
+      // Gauss-Newton stiffness k_c n n^T (the negative geometric term is left out)
+      const double k = contact->stiffness(type[i], type[j]) / r2;
+      const double nn[3] = {dx * dx * k, dx * dy * k, dy * dy * k};
+      std::fill(el + 2, el + ELEM, 0.0);
+      double *H = el + 2;
+      const int rc[2][2] = {{0, 1}, {1, 2}};
+      for (int p = 0; p < 2; p++)
+        for (int q = 0; q < 2; q++) {
+          const double v = nn[rc[p][q]];
+          H[6 * p + q] = H[6 * (3 + p) + 3 + q] = v;
+          H[6 * p + 3 + q] = H[6 * (3 + p) + q] = -v;
+        }
+      push(i, j);
+    }
+  }
+}
+
+int FixHFRACRelax::relax_newton()
+{
+  const int me = comm->me, nprocs = comm->nprocs;
+  const int nlocal = atom->nlocal;
+  std::vector<int> counts(nprocs), displs(nprocs);
+  auto gather = [&](std::vector<double> &loc, std::vector<double> &glob) {
+    int n = loc.size();
+    MPI_Gather(&n, 1, MPI_INT, counts.data(), 1, MPI_INT, 0, world);
+    int total = 0;
+    if (me == 0)
+      for (int p = 0; p < nprocs; p++) {
+        displs[p] = total;
+        total += counts[p];
+      }
+    glob.resize(me == 0 ? total : 0);
+    MPI_Gatherv(loc.data(), n, MPI_DOUBLE, glob.data(), counts.data(), displs.data(), MPI_DOUBLE, 0,
+                world);
+  };
+
+  Eigen::VectorXd rhs(3 * nmobile), du(3 * nmobile);
+  std::vector<double> res_loc, res_all, duvec(3 * nmobile);
+  double energy = energy_force(0);
+  double resid = residual();
+  int it = 0;
+  // the matrix is assembled at the first iteration and again only when convergence slows:
+  // within one relaxation it changes by the (small) strain increments only
+  int assemble = 1;
+  for (; it < maxiter && resid > tol; it++) {
+      fprintf(stderr, "newton it %d resid %g energy %.15g\n", it, resid, energy);
+    // residual forces and torques, and the stiffness elements, on rank 0
+    res_loc.clear();
+    for (int i = 0; i < nlocal; i++)
+      if (atom->mask[i] & groupbit) {
+        res_loc.push_back(mobile_index[atom->tag[i]]);
+        res_loc.push_back(atom->f[i][0]);
+        res_loc.push_back(atom->f[i][1]);
+        res_loc.push_back(atom->torque[i][2]);
+      }
+    gather(res_loc, res_all);
+    if (assemble) {
+      assemble_local(lbuf);
+      gather(lbuf, gbuf);
+    }
+
+    int status = 0;
+    if (me == 0) {
+      for (size_t k = 0; k < res_all.size(); k += 4) {
+        const int a = (int) res_all[k];
+        rhs[3 * a] = res_all[k + 1];
+        rhs[3 * a + 1] = res_all[k + 2];
+        rhs[3 * a + 2] = res_all[k + 3];
+      }
+      if (assemble) {
+        // sort elements by their atom pair so the sums do not depend on the decomposition
+        const size_t nel = gbuf.size() / ELEM;
+        std::vector<size_t> order(nel);
+        for (size_t k = 0; k < nel; k++) order[k] = k;
+        std::sort(order.begin(), order.end(), [&](size_t a, size_t b) {
+          const double *ea = &gbuf[ELEM * a], *eb = &gbuf[ELEM * b];
+          return ea[0] != eb[0] ? ea[0] < eb[0] : ea[1] < eb[1];
+        });
+        lbuf.resize(gbuf.size());
+        for (size_t k = 0; k < nel; k++)
+          std::copy(&gbuf[ELEM * order[k]], &gbuf[ELEM * order[k]] + ELEM, &lbuf[ELEM * k]);
+        const double reg = REGULARISE * beam->mean_kn();
+        if (!solver->have_pattern || !solver->fill(nmobile, lbuf, nel, reg)) {
+          solver->build_pattern(nmobile, lbuf, nel);
+          solver->fill(nmobile, lbuf, nel, reg);
+        }
+      }
+      // preconditioned CG with the last factor; refactor when it needs too many iterations
+      bool solved = false;
+      if (solver->have_factor) {
+        du.setZero();
+        Eigen::VectorXd r = rhs, z = solver->ldlt.solve(r), p = z;
+        double rz = r.dot(z);
+        // inexact Newton: solve only as far as the outer tolerance needs
+        const double stop = std::max(1e-12 * rhs.norm(), 0.1 * tol * fscale);
+        for (int k = 0; k < refactor_iters; k++) {
+          const Eigen::VectorXd Kp = solver->K * p;
+          const double pKp = p.dot(Kp);
+          if (!(pKp > 0.0)) break;
+          const double alpha = rz / pKp;
+          du += alpha * p;
+          r -= alpha * Kp;
+          step_linear++;
+          if (r.norm() <= stop) {
+            solved = true;
+            break;
+          }
+          z = solver->ldlt.solve(r);
+          const double rz_new = r.dot(z);
+          p = z + (rz_new / rz) * p;
+          rz = rz_new;
+        }
+      }
+      if (!solved) {
+        double t0 = platform::walltime();
+        solver->ldlt.factorize(solver->K);
+        if (getenv("HFRAC_DEBUG")) {
+          double t1 = platform::walltime();
+          du = solver->ldlt.solve(rhs);
+          fprintf(stderr, "factorize %g s solve %g s nnzL %ld\n", t1 - t0,
+                  platform::walltime() - t1,
+                  (long) solver->ldlt.matrixL().nestedExpression().nonZeros());
+        }
+        step_factor++;
+        solver->have_factor = (solver->ldlt.info() == Eigen::Success);
+        if (!solver->have_factor)
+          status = 1;
+        else {
+          du = solver->ldlt.solve(rhs);
+          step_linear++;
+        }
+      }
+      if (status == 0 && !du.allFinite()) status = 2;
+      Eigen::Map<Eigen::VectorXd>(duvec.data(), 3 * nmobile) = du;
+    }
+    MPI_Bcast(&status, 1, MPI_INT, 0, world);
+    if (status == 1)
+      error->all(FLERR, Error::NOLASTLINE,
+                 "Fix hfrac/relax: factorisation of the stiffness failed");
+    if (status == 2)
+      error->all(FLERR, Error::NOLASTLINE, "Fix hfrac/relax: Newton step is not finite");
+    MPI_Bcast(duvec.data(), 3 * nmobile, MPI_DOUBLE, 0, world);
+
+    // apply the step; halve it while the energy rises and the residual does not fall
+    double scale = 1.0, applied = 0.0;
+    for (int tries = 0; tries < 6; tries++) {
+      const double s = scale - applied;
+      for (int i = 0; i < atom->nlocal; i++)
+        if (atom->mask[i] & groupbit) {
+          const int a = mobile_index[atom->tag[i]];
+          atom->x[i][0] += s * duvec[3 * a];
+          atom->x[i][1] += s * duvec[3 * a + 1];
+          rotate(i, s * duvec[3 * a + 2]);
+        }
+      applied = scale;
+      const double e_new = energy_force(0);
+      const double r_new = residual();
+      const bool better = (e_new <= energy + 1e-12 * std::fabs(energy)) || (r_new < 0.5 * resid);
+      if (better || tries == 5) {
+        assemble = (r_new > 0.1 * resid) ? 1 : 0;
+        energy = e_new;
+        resid = r_new;
+        break;
+      }
+      scale *= 0.5;
+    }
+  }
+  last_residual = resid;
+  return it;
+}
+
+/* ----------------------------------------------------------------------
+   FIRE on (x, y, l theta) with unit masses; v and omega hold the velocities
+------------------------------------------------------------------------- */
+
+int FixHFRACRelax::relax_fire()
+{
+  static constexpr double FINC = 1.1, FDEC = 0.5, ALPHA0 = 0.1, FALPHA = 0.99;
+  static constexpr int NMIN = 5;
+  double **v = atom->v, **om = atom->omega;
+  const double l = lscale;
+  for (int i = 0; i < atom->nlocal; i++) v[i][0] = v[i][1] = om[i][2] = 0.0;
+  double dt = 0.1 * dtmax, alpha = ALPHA0;
+  int npos = 0, it = 0;
+  energy_force(0);
+  double resid = residual();
+  for (; it < maxiter && resid > tol; it++) {
+    v = atom->v;
+    om = atom->omega;
+    double **f = atom->f, **t = atom->torque;
+    double loc[3] = {0, 0, 0}, s[3];
+    for (int i = 0; i < atom->nlocal; i++)
+      if (atom->mask[i] & groupbit) {
+        const double ft = t[i][2] / l, vt = om[i][2] * l;
+        loc[0] += f[i][0] * v[i][0] + f[i][1] * v[i][1] + ft * vt;
+        loc[1] += v[i][0] * v[i][0] + v[i][1] * v[i][1] + vt * vt;
+        loc[2] += f[i][0] * f[i][0] + f[i][1] * f[i][1] + ft * ft;
+      }
+    MPI_Allreduce(loc, s, 3, MPI_DOUBLE, MPI_SUM, world);
+    const double power = s[0], vnorm = std::sqrt(s[1]), fnorm = std::sqrt(s[2]);
+    if (power > 0.0) {
+      const double mix = fnorm > 0.0 ? alpha * vnorm / fnorm : 0.0;
+      for (int i = 0; i < atom->nlocal; i++)
+        if (atom->mask[i] & groupbit) {
+          v[i][0] = (1.0 - alpha) * v[i][0] + mix * f[i][0];
+          v[i][1] = (1.0 - alpha) * v[i][1] + mix * f[i][1];
+          om[i][2] = (1.0 - alpha) * om[i][2] + mix * t[i][2] / (l * l);
+        }
+      if (++npos > NMIN) {
+        dt = std::min(dt * FINC, dtmax);
+        alpha *= FALPHA;
+      }
+    } else {
+      npos = 0;
+      dt *= FDEC;
+      alpha = ALPHA0;
+      for (int i = 0; i < atom->nlocal; i++) v[i][0] = v[i][1] = om[i][2] = 0.0;
+    }
+    // semi-implicit Euler step
+    for (int i = 0; i < atom->nlocal; i++)
+      if (atom->mask[i] & groupbit) {
+        v[i][0] += dt * f[i][0];
+        v[i][1] += dt * f[i][1];
+        om[i][2] += dt * t[i][2] / (l * l);
+        atom->x[i][0] += dt * v[i][0];
+        atom->x[i][1] += dt * v[i][1];
+        rotate(i, dt * om[i][2]);
+      }
+    energy_force(0);
+    resid = residual();
+  }
+  last_residual = resid;
+  return it;
+}
+
+/* ----------------------------------------------------------------------
+   Polak-Ribiere conjugate gradients with a secant line search on F.h,
+   the search direction kept in v (x, y) and omega (theta)
+------------------------------------------------------------------------- */
+
+int FixHFRACRelax::relax_cg()
+{
+  const double l = lscale;
+  auto sum = [&](double loc) {
+    double s;
+    MPI_Allreduce(&loc, &s, 1, MPI_DOUBLE, MPI_SUM, world);
+    return s;
+  };
+  auto fh = [&]() {    // generalized force . direction, with theta scaled by l
+    double loc = 0.0;
+    for (int i = 0; i < atom->nlocal; i++)
+      if (atom->mask[i] & groupbit)
+        loc += atom->f[i][0] * atom->v[i][0] + atom->f[i][1] * atom->v[i][1] +
+            atom->torque[i][2] * atom->omega[i][2];
+    return sum(loc);
+  };
+  auto ff = [&]() {
+    double loc = 0.0;
+    for (int i = 0; i < atom->nlocal; i++)
+      if (atom->mask[i] & groupbit)
+        loc += atom->f[i][0] * atom->f[i][0] + atom->f[i][1] * atom->f[i][1] +
+            atom->torque[i][2] * atom->torque[i][2] / (l * l);
+    return sum(loc);
+  };
+  auto move = [&](double a) {
+    for (int i = 0; i < atom->nlocal; i++)
+      if (atom->mask[i] & groupbit) {
+        atom->x[i][0] += a * atom->v[i][0];
+        atom->x[i][1] += a * atom->v[i][1];
+        rotate(i, a * atom->omega[i][2]);
+      }
+  };
+  // per-atom previous force for Polak-Ribiere, kept in the z components (unused in 2d)
+  energy_force(0);
+  double resid = residual();
+  for (int i = 0; i < atom->nlocal; i++) {
+    atom->v[i][0] = atom->f[i][0];
+    atom->v[i][1] = atom->f[i][1];
+    atom->omega[i][2] = atom->torque[i][2] / (l * l);
+  }
+  double gg = ff();
+  double alpha = 1e-2 / std::sqrt(beam->mean_kn());
+  const int nrestart = 50;
+  int it = 0;
+  for (; it < maxiter && resid > tol; it++) {
+    // store the old force in v[2], omega[0] (free in 2d)
+    for (int i = 0; i < atom->nlocal; i++) {
+      atom->v[i][2] = atom->f[i][0];
+      atom->omega[i][0] = atom->f[i][1];
+      atom->omega[i][1] = atom->torque[i][2];
+    }
+    const double d0 = -fh();    // directional derivative of the energy at 0
+    if (d0 >= 0.0) {            // not a descent direction: restart along the force
+      for (int i = 0; i < atom->nlocal; i++) {
+        atom->v[i][0] = atom->f[i][0];
+        atom->v[i][1] = atom->f[i][1];
+        atom->omega[i][2] = atom->torque[i][2] / (l * l);
+      }
+      continue;
+    }
+    move(alpha);
+    energy_force(0);
+    const double d1 = -fh();
+    double astar = (d0 - d1) != 0.0 ? alpha * d0 / (d0 - d1) : alpha;
+    if (!(astar > 0.0) || astar > 100.0 * alpha) astar = 2.0 * alpha;
+    move(astar - alpha);
+    energy_force(0);
+    alpha = astar;
+    resid = residual();
+    // Polak-Ribiere
+    double loc = 0.0;
+    for (int i = 0; i < atom->nlocal; i++)
+      if (atom->mask[i] & groupbit)
+        loc += atom->f[i][0] * (atom->f[i][0] - atom->v[i][2]) +
+            atom->f[i][1] * (atom->f[i][1] - atom->omega[i][0]) +
+            atom->torque[i][2] * (atom->torque[i][2] - atom->omega[i][1]) / (l * l);
+    const double gg_new = ff();
+    double beta = std::max(0.0, sum(loc) / gg);
+    if ((it + 1) % nrestart == 0) beta = 0.0;
+    gg = gg_new;
+    for (int i = 0; i < atom->nlocal; i++) {
+      atom->v[i][0] = atom->f[i][0] + beta * atom->v[i][0];
+      atom->v[i][1] = atom->f[i][1] + beta * atom->v[i][1];
+      atom->omega[i][2] = atom->torque[i][2] / (l * l) + beta * atom->omega[i][2];
+    }
+  }
+  last_residual = resid;
+  return it;
+}
+
+/* ----------------------------------------------------------------------
+   breaking: the single beam with the largest tau > 1 over all ranks
+   (ties: the lower tag pair), removed on every rank
+------------------------------------------------------------------------- */
+
+bool FixHFRACRelax::break_worst()
+{
+  tagint *tag = atom->tag;
+  int **bondlist = neighbor->bondlist;
+  double taumax = -1.0;
+  int64_t key = INT64_MAX;
+  const int64_t base = (int64_t) atom->map_tag_max + 1;
+  BeamResult res;
+  int lo, hi;
+  for (int n = 0; n < neighbor->nbondlist; n++) {
+    if (bondlist[n][2] <= 0) continue;
+    const double tau = beam->evaluate(bondlist[n][0], bondlist[n][1], bondlist[n][2], res, lo, hi);
+    const int64_t k = (int64_t) tag[lo] * base + tag[hi];
+    if (tau > taumax || (tau == taumax && k < key)) {
+      taumax = tau;
+      key = k;
+    }
+  }
+  double tall;
+  MPI_Allreduce(&taumax, &tall, 1, MPI_DOUBLE, MPI_MAX, world);
+  if (!(tall > 1.0)) return false;
+  if (taumax != tall) key = INT64_MAX;
+  int64_t kall;
+  MPI_Allreduce(&key, &kall, 1, MPI_INT64_T, MPI_MIN, world);
+  const tagint tlo = kall / base, thi = kall % base;
+
+  // what the log needs, from the rank that owns the lower-tag atom
+  double info[5] = {0, 0, 0, 0, 0}, iall[5];
+  const int ilo = atom->map(tlo), ihi = atom->map(thi);
+  if (ilo >= 0 && ilo < atom->nlocal && ihi >= 0) {
+    const int jhi = domain->closest_image(ilo, ihi);
+    for (int n = 0; n < neighbor->nbondlist; n++) {
+      const int a = bondlist[n][0], b = bondlist[n][1];
+      if (bondlist[n][2] > 0 &&
+          ((tag[a] == tlo && tag[b] == thi) || (tag[a] == thi && tag[b] == tlo))) {
+        beam->evaluate(a, b, bondlist[n][2], res, lo, hi);
+        break;
+      }
+    }
+    info[0] = 0.5 * (atom->x[ilo][0] + atom->x[jhi][0]);
+    info[1] = 0.5 * (atom->x[ilo][1] + atom->x[jhi][1]);
+    info[2] = res.strain;
+    info[3] = std::max(std::fabs(res.phi_i), std::fabs(res.phi_j));
+    info[4] = 1.0;
+  }
+  MPI_Allreduce(info, iall, 5, MPI_DOUBLE, MPI_SUM, world);
+
+  remove_bond(tlo, thi);
+  nbroken++;
+  step_breaks++;
+  if (logfp)
+    fmt::print(logfp, "{} {} {} {:.10g} {:.8g} {:.8g} {:.8g} {:.8g} {}\n", update->ntimestep, tlo,
+               thi, tall, iall[0], iall[1], iall[2], iall[3], nbroken);
+  return true;
+}
+
+void FixHFRACRelax::remove_bond(tagint tlo, tagint thi)
+{
+  const tagint pair[2][2] = {{tlo, thi}, {thi, tlo}};
+  int found = 0;
+  for (auto &pr : pair) {
+    const int i = atom->map(pr[0]);
+    if (i < 0 || i >= atom->nlocal) continue;
+    // the bond itself (stored on one atom with newton_bond on, on both with it off)
+    int *nb = &atom->num_bond[i];
+    for (int m = 0; m < *nb; m++)
+      if (atom->bond_atom[i][m] == pr[1]) {
+        atom->bond_atom[i][m] = atom->bond_atom[i][*nb - 1];
+        atom->bond_type[i][m] = atom->bond_type[i][*nb - 1];
+        (*nb)--;
+        found = 1;
+        break;
+      }
+    // the 1-2 special list, so that the two discs now feel the contact force
+    int *ns = atom->nspecial[i];
+    tagint *sp = atom->special[i];
+    for (int m = 0; m < ns[0]; m++)
+      if (sp[m] == pr[1]) {
+        for (int k = m; k < ns[2] - 1; k++) sp[k] = sp[k + 1];
+        ns[0]--;
+        ns[1]--;
+        ns[2]--;
+        break;
+      }
+  }
+  int fall;
+  MPI_Allreduce(&found, &fall, 1, MPI_INT, MPI_MAX, world);
+  if (!fall)
+    error->all(FLERR, Error::NOLASTLINE, "Fix hfrac/relax could not find bond {}-{} to remove", tlo,
+               thi);
+  atom->nbonds--;
+  reneighbor_next = true;
+}
+
+/* ---------------------------------------------------------------------- */
+
+double FixHFRACRelax::compute_scalar()
+{
+  return (double) nbroken;
+}
+
+double FixHFRACRelax::compute_vector(int n)
+{
+  switch (n) {
+    case 0:
+      return step_breaks;
+    case 1:
+      return step_relax;
+    case 2:
+      return step_iter;
+    case 3:
+      return last_residual;
+    case 4:
+      return step_linear;
+    case 5:
+      return step_factor;
+    case 6:
+      return (double) nbroken;
+  }
+  return 0.0;
+}
+
+void FixHFRACRelax::write_restart(FILE *fp)
+{
+  int n = 0;
+  double list[1] = {(double) nbroken};
+  n = 1;
+  if (comm->me == 0) {
+    int size = n * sizeof(double);
+    fwrite(&size, sizeof(int), 1, fp);
+    fwrite(list, sizeof(double), n, fp);
+  }
+}
+
+void FixHFRACRelax::restart(char *buf)
+{
+  auto list = (double *) buf;
+  nbroken = (bigint) list[0];
+}

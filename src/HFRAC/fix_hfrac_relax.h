@@ -1,0 +1,80 @@
+/* -*- c++ -*- ----------------------------------------------------------
+   HFRAC: quasi-static relaxation of the disc network (positions and rotations)
+   to mechanical equilibrium, and the one-beam-at-a-time breaking loop of
+   Huang, Mattson and Podgornay (section 2.1).
+------------------------------------------------------------------------- */
+
+#ifdef FIX_CLASS
+// clang-format off
+FixStyle(hfrac/relax,FixHFRACRelax);
+// clang-format on
+#else
+
+#ifndef LMP_FIX_HFRAC_RELAX_H
+#define LMP_FIX_HFRAC_RELAX_H
+
+#include "fix.h"
+
+#include <vector>
+
+namespace LAMMPS_NS {
+
+class FixHFRACRelax : public Fix {
+ public:
+  FixHFRACRelax(class LAMMPS *, int, char **);
+  ~FixHFRACRelax() override;
+  int setmask() override;
+  void init() override;
+  void setup(int) override;
+  void post_force(int) override;
+  double compute_scalar() override;
+  double compute_vector(int) override;
+  void write_restart(FILE *) override;
+  void restart(char *) override;
+
+  // relax; then remove the most overloaded beam and relax again until no beam exceeds eq. 3
+  // (at most maxbreak removals); returns the number of beams removed
+  int relax_and_break(int vflag);
+  // relax to the tolerance; returns the iterations used
+  int relax();
+  // forces, torques and total potential energy of the present state
+  double energy_force(int vflag);
+
+ protected:
+  enum { NEWTON, FIRE, CG };
+  int method, breakflag, maxiter, maxbreak, setupflag, refactor_iters;
+  double tol, dtmax;
+  char *logname;
+  FILE *logfp;
+
+  class BondHFRACBeam *beam;
+  class PairHFRACContact *contact;
+  struct Solver;
+  Solver *solver;    // sparse factorisation state (rank 0), Eigen types hidden in the .cpp
+
+  bool reneighbor_next;
+  double fscale, lscale;            // typical breaking force and bond length: residual scales
+  std::vector<int> mobile_index;    // tag -> mobile atom number, -1 if held (Newton only)
+  int nmobile;
+  std::vector<double> lbuf, gbuf;    // communication buffers
+
+  // statistics: per step and in total
+  bigint nbroken;
+  int step_breaks, step_relax, step_iter, step_linear, step_factor, last_iter;
+  double last_residual;
+
+  double residual();
+  void rotate(int i, double dtheta);
+  int relax_newton();
+  int relax_fire();
+  int relax_cg();
+  void build_mobile_index();
+  bool break_worst();
+  void remove_bond(tagint lo, tagint hi);
+  void assemble_local(std::vector<double> &elems);
+};
+
+}    // namespace LAMMPS_NS
+
+#endif
+#endif
