@@ -539,15 +539,7 @@ int FixHFRACRelax::relax_newton()
         }
       }
       if (!solved) {
-        double t0 = platform::walltime();
         solver->ldlt.factorize(solver->K);
-        if (getenv("HFRAC_DEBUG")) {
-          double t1 = platform::walltime();
-          du = solver->ldlt.solve(rhs);
-          fprintf(stderr, "factorize %g s solve %g s nnzL %ld\n", t1 - t0,
-                  platform::walltime() - t1,
-                  (long) solver->ldlt.matrixL().nestedExpression().nonZeros());
-        }
         step_factor++;
         solver->have_factor = (solver->ldlt.info() == Eigen::Success);
         if (!solver->have_factor)
