@@ -470,7 +470,6 @@ int FixHFRACRelax::relax_newton()
   // within one relaxation it changes by the (small) strain increments only
   int assemble = 1;
   for (; it < maxiter && resid > tol; it++) {
-      fprintf(stderr, "newton it %d resid %g energy %.15g\n", it, resid, energy);
     // residual forces and torques, and the stiffness elements, on rank 0
     res_loc.clear();
     for (int i = 0; i < nlocal; i++)
