@@ -92,7 +92,7 @@ def plots(args, res, s, ip):
 
     frames = read_dump(os.path.join(args.out, "discs.dump"))
     peak_step = s[ip, 0]
-    before = max((f for f in frames if f[0] <= peak_step), key=lambda f: f[0])
+    before = max((f for f in frames if f[0] < peak_step + 1), key=lambda f: f[0])
     after = frames[-1]
     breaks = np.loadtxt(os.path.join(args.out, "breaks.txt"), ndmin=2)
     fig, axs = plt.subplots(1, 3, figsize=(10, 6.5))
