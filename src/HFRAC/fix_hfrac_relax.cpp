@@ -801,9 +801,11 @@ bool FixHFRACRelax::break_worst()
   remove_bond(tlo, thi);
   nbroken++;
   step_breaks++;
-  if (logfp)
+  if (logfp) {
     fmt::print(logfp, "{} {} {} {:.10g} {:.8g} {:.8g} {:.8g} {:.8g} {}\n", update->ntimestep, tlo,
                thi, tall, iall[0], iall[1], iall[2], iall[3], nbroken);
+    fflush(logfp);
+  }
   return true;
 }
 

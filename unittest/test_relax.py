@@ -1,0 +1,144 @@
+"""fix hfrac/relax: relaxation with rotations and the breaking loop (issue 3)."""
+import json
+import math
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from conftest import TOP, commands, header, lammps_error, run_lmp
+from hfrac import Network, write_data
+from hfrac.packing import pack
+
+UNIAXIAL = os.path.join(TOP, "examples", "uniaxial")
+
+
+def cantilever(tmp, n=10, d=1.0):
+    xy = np.array([[i * d, 0.0] for i in range(n)])
+    net = Network(xy, np.full(n, 0.5 * d), np.array([[i, i + 1] for i in range(n - 1)]),
+                  (-2, n * d + 2, -5, 5))
+    write_data(tmp / "beam.data", net)
+    return tmp / "beam.data"
+
+
+@pytest.mark.parametrize("method,Phi", [("newton", 0.0), ("newton", 2.0), ("fire", 0.0), ("cg", 1.0)])
+def test_cantilever_tip_deflection(tmp, lmps, method, Phi):
+    """Clamped chain of beams under a tip load: Timoshenko/Euler-Bernoulli tip deflection
+    delta = F L^3 / (3 EI) + F L Phi d^2 / (12 EI), EI = k_s d^2 (1 + Phi) / 12. The elements are
+    exact for a point load, so only geometric nonlinearity (delta/L)^2 ~ 1e-9 and the relaxation
+    tolerance separate the two."""
+    n, d, ks, F = 10, 1.0, 0.2, 1e-7
+    data = cantilever(tmp, n, d)
+    lmp = lmps()
+    commands(lmp, header(data, bond_coeff=f"bond_coeff * kn 1.0 0 ratio {ks} Phi {Phi}"))
+    tol = 1e-9
+    commands(lmp, f"""
+group clamp id 1
+group tip id {n}
+group free subtract all clamp
+fix tipload tip addforce 0.0 {F} 0.0
+fix qs free hfrac/relax method {method} tol {tol} break no
+run 0 post no
+""")
+    ids = lmp.numpy.extract_atom("id")
+    y = lmp.numpy.extract_atom("x")[:, 1]
+    delta = y[ids == n][0]
+    L = (n - 1) * d
+    EI = ks * d * d * (1 + Phi) / 12
+    expect = F * L ** 3 / (3 * EI) + F * L * Phi * d * d / (12 * EI)
+    # residual force tol * f_ref acting on the softest mode gives a relative error below 1e-4
+    assert delta == pytest.approx(expect, rel=1e-4)
+    assert lmp.numpy.extract_fix("qs", 0, 1, 3) < tol
+
+
+def small_sample(tmp, seed=2):
+    net = pack(20.0, 40.0, seed=seed)
+    write_data(tmp / "sample.data", net)
+    return tmp / "sample.data", net
+
+
+def uniaxial(data, out, extra=""):
+    return (f"variable data index {data}\nvariable out index {out}\n"
+            f"variable potdir index {os.path.join(TOP, 'potentials')}\n{extra}"
+            + open(os.path.join(UNIAXIAL, "in.uniaxial")).read())
+
+
+def test_break_sequence_independent_of_ranks(tmp):
+    """The same beams break in the same order for 1, 2 and 4 ranks."""
+    data, _ = small_sample(tmp)
+    seqs = {}
+    for np_ in (1, 2, 4):
+        d = tmp / f"np{np_}"
+        d.mkdir()
+        run_lmp(uniaxial(data, d), d, np_)
+        b = np.loadtxt(d / "breaks.txt", ndmin=2)
+        seqs[np_] = b
+    assert len(seqs[1]) > 20
+    for np_ in (2, 4):
+        assert len(seqs[np_]) == len(seqs[1])
+        np.testing.assert_array_equal(seqs[np_][:, :3], seqs[1][:, :3])
+        # each run stops at a residual below tol = 1e-6 of a breaking force, by different roundoff
+        # paths, so tau (of order 1) agrees to a small multiple of tol, not to machine precision
+        np.testing.assert_allclose(seqs[np_][:, 3], seqs[1][:, 3], rtol=1e-4)
+
+
+def test_breaks_are_removed_and_become_contacts(tmp, lmps):
+    """After the run the bond count drops by the number of breaks, and compressed broken pairs
+    feel the contact force (special list updated)."""
+    data, net = small_sample(tmp)
+    lmp = lmps()
+    lmp.commands_string(uniaxial(data, tmp))
+    nb = lmp.extract_global("nbonds")
+    broken = lmp.numpy.extract_fix("qs", 0, 0)
+    assert broken > 0
+    assert nb == len(net.bonds) - broken
+    b = np.loadtxt(tmp / "breaks.txt", ndmin=2)
+    assert len(b) == broken
+    assert (b[:, 3] > 1.0).all()    # every removed beam exceeded eq. 3
+
+
+@pytest.fixture(scope="module")
+def tension(tmp_path_factory):
+    out = tmp_path_factory.mktemp("tension")
+    p = subprocess.run([sys.executable, os.path.join(UNIAXIAL, "run.py"), "--out", str(out),
+                        "--no-plots"], capture_output=True, text=True, timeout=900)
+    assert p.returncode == 0, p.stdout[-2000:] + p.stderr[-2000:]
+    return out, json.load(open(out / "uniaxial.json"))
+
+
+def test_tension_example_fails_by_a_transverse_crack(tension):
+    out, res = tension
+    assert res["post_peak_drop"] > 0.5
+    b = np.loadtxt(out / "breaks.txt", ndmin=2)
+    last = b[b[:, 0] == b[-1, 0]]    # the avalanche of the failing load step
+    x, y = last[:, 4], last[:, 5]
+    assert x.max() - x.min() > 0.8 * 50.0        # spans the sample's width
+    slope = np.polyfit(x, y, 1)[0]
+    assert abs(slope) < math.tan(math.radians(30))    # roughly perpendicular to the load
+
+
+BAD_FIX = [
+    ("fix qs all hfrac/relax tol -1", "Fix hfrac/relax tol must be > 0, not -1"),
+    ("fix qs all hfrac/relax method newt", "Unknown fix hfrac/relax method newt"),
+    ("fix qs all hfrac/relax foo 1", "Unknown fix hfrac/relax keyword foo"),
+    ("fix qs all hfrac/relax tol", "Illegal fix hfrac/relax tol command: missing argument"),
+    ("fix qs all hfrac/relax maxiter 0", "Fix hfrac/relax maxiter must be >= 1"),
+    ("fix qs all hfrac/relax break maybe", "Expected boolean parameter instead of 'maybe'"),
+]
+
+
+@pytest.mark.parametrize("line,message", BAD_FIX)
+def test_bad_fix_input(tmp, line, message):
+    data = cantilever(tmp, 3)
+    err = lammps_error(header(data) + line + "\nrun 0\n", tmp)
+    assert message in err, err
+
+
+def test_fix_needs_beam_bond_style(tmp):
+    data = cantilever(tmp, 3)
+    text = header(data).replace("bond_style hfrac/beam", "bond_style harmonic").replace(
+        "bond_coeff * kn", "bond_coeff * 1.0 1.0 #")
+    err = lammps_error(text + "fix qs all hfrac/relax\nrun 0\n", tmp)
+    assert "Fix hfrac/relax requires bond_style hfrac/beam" in err, err
