@@ -31,7 +31,7 @@ enum { STREAM_KN = 0, STREAM_EPSC, STREAM_PHIC };
 BondHFRACBeam::BondHFRACBeam(LAMMPS *_lmp) :
     Bond(_lmp), kn_mean(nullptr), kn_sd(nullptr), ratio(nullptr), epsc_mean(nullptr),
     epsc_sd(nullptr), phic_mean(nullptr), phic_sd(nullptr), Phi(nullptr), seed(nullptr),
-    d0_radii(0), compression(0), ref_index(-1), max_length(0.0)
+    d0_radii(0), compression(0), ref_index(-1), max_length(0.0), cache_ncalls(-1)
 {
   writedata = 1;
   partial_flag = 1;
@@ -99,10 +99,35 @@ double BondHFRACBeam::overload(const BeamInput &in, const BeamResult &res) const
   return beam_overload(res, in.epsc, in.phic, compression != 0);
 }
 
-double BondHFRACBeam::evaluate(int i1, int i2, int type, BeamResult &res, int &lo, int &hi)
+void BondHFRACBeam::bond_input(int n, BeamInput &in, int &lo, int &hi)
+{
+  int **bondlist = neighbor->bondlist;
+  if (cache_ncalls != neighbor->ncalls || (int) cache.size() != neighbor->nbondlist) {
+    cache.resize(neighbor->nbondlist);
+    for (int k = 0; k < neighbor->nbondlist; k++)
+      if (bondlist[k][2] > 0) beam_input(bondlist[k][0], bondlist[k][1], bondlist[k][2], cache[k], lo, hi);
+    cache_ncalls = neighbor->ncalls;
+  }
+  int i1 = bondlist[n][0], i2 = bondlist[n][1];
+  lo = i1;
+  hi = i2;
+  if (atom->tag[i2] < atom->tag[i1]) {
+    lo = i2;
+    hi = i1;
+  }
+  in = cache[n];
+  double **x = atom->x;
+  double **ref = atom->darray[ref_index];
+  in.rx = x[hi][0] - x[lo][0];
+  in.ry = x[hi][1] - x[lo][1];
+  in.dth_i = quat_angle_z(atom->quat[lo]) - ref[lo][REF_THETA];
+  in.dth_j = quat_angle_z(atom->quat[hi]) - ref[hi][REF_THETA];
+}
+
+double BondHFRACBeam::evaluate(int n, BeamResult &res, int &lo, int &hi)
 {
   BeamInput in;
-  beam_input(i1, i2, type, in, lo, hi);
+  bond_input(n, in, lo, hi);
   beam_kernel(in.rx, in.ry, in.d0, in.alpha0, in.dth_i, in.dth_j, in.c, res);
   return overload(in, res);
 }
@@ -141,7 +166,7 @@ void BondHFRACBeam::compute(int eflag, int vflag)
   for (int n = 0; n < nbondlist; n++) {
     const int type = bondlist[n][2];
     if (type <= 0) continue;
-    evaluate(bondlist[n][0], bondlist[n][1], type, res, lo, hi);
+    evaluate(n, res, lo, hi);
 
     if (newton_bond || lo < nlocal) {
       f[lo][0] -= res.f_j[0];
@@ -298,6 +323,7 @@ void BondHFRACBeam::init_style()
 
   ref_index = reference_index(lmp);
   capture_reference(lmp, ref_index);
+  cache_ncalls = -1;
 
   // longest bond, for equilibrium_distance() (communication cutoff estimate)
   double dmax = 0.0;

@@ -13,6 +13,8 @@ BondStyle(hfrac/beam,BondHFRACBeam);
 
 #include "bond.h"
 
+#include <vector>
+
 namespace LAMMPS_NS {
 namespace HFRAC_NS {
   struct BeamInput;
@@ -39,8 +41,11 @@ class BondHFRACBeam : public Bond {
   // inputs of the beam between local atoms i1 and i2, ordered by tag (lower tag first; lo and
   // hi say which local index is which)
   void beam_input(int i1, int i2, int type, HFRAC_NS::BeamInput &in, int &lo, int &hi);
-  // forces, torques and energy of that beam; returns eq. 3's tau
-  double evaluate(int i1, int i2, int type, HFRAC_NS::BeamResult &res, int &lo, int &hi);
+  // the same for entry n of the neighbor bond list, with the per-bond constants and reference
+  // geometry cached until the bond list is rebuilt
+  void bond_input(int n, HFRAC_NS::BeamInput &in, int &lo, int &hi);
+  // forces, torques and energy of bond list entry n; returns eq. 3's tau
+  double evaluate(int n, HFRAC_NS::BeamResult &res, int &lo, int &hi);
   double overload(const HFRAC_NS::BeamInput &in, const HFRAC_NS::BeamResult &res) const;
   double mean_kn() const;
   double mean_epsc() const;
@@ -52,6 +57,10 @@ class BondHFRACBeam : public Bond {
   int compression;      // 1: compressive strain counts in eq. 3
   int ref_index;        // index of the reference array in atom->darray
   double max_length;    // longest bond at init, for the communication cutoff check
+
+  // per bond list entry: constants and reference geometry (they cost hashes, logs, atan2)
+  std::vector<HFRAC_NS::BeamInput> cache;
+  bigint cache_ncalls;
 
   void allocate();
 };

@@ -282,7 +282,7 @@ int FixHFRACRelax::relax_and_break(int vflag)
     nb++;
     last_iter = relax();
   }
-  energy_force(vflag);    // leave forces and virial of the final state for output
+  energy_force(vflag, true);    // leave forces and virial of the final state for output
   last_residual = residual();
   // velocities were scratch space of the force-only methods
   for (int i = 0; i < atom->nlocal; i++)
@@ -304,6 +304,9 @@ int FixHFRACRelax::relax()
   else
     it = relax_cg();
   step_iter += it;
+  if (last_residual > tol && comm->me == 0)
+    error->warning(FLERR, "Fix hfrac/relax stopped at residual {:.3g} > tol {:.3g} after {} iterations "
+                   "(step {})", last_residual, tol, it, update->ntimestep);
   return it;
 }
 
@@ -311,10 +314,15 @@ int FixHFRACRelax::relax()
    forces as Min::energy_force() computes them, without the minimizer fixes
 ------------------------------------------------------------------------- */
 
-double FixHFRACRelax::energy_force(int vflag)
+double FixHFRACRelax::energy_force(int vflag, bool final)
 {
   if (reneighbor_next || neighbor->check_distance()) {
     domain->pbc();
+    if (domain->box_change) {
+      domain->reset_box();
+      comm->setup();
+      if (neighbor->style) neighbor->setup_bins();
+    }
     comm->exchange();
     comm->borders();
     neighbor->build(1);
@@ -331,8 +339,15 @@ double FixHFRACRelax::energy_force(int vflag)
   if (force->pair) force->pair->compute(1, vflag);
   force->bond->compute(1, vflag);
   if (force->newton) comm->reverse_comm();
-  for (auto &ifix : modify->get_fix_list())
-    if (ifix != this && (ifix->setmask() & POST_FORCE)) ifix->post_force(vflag);
+  // other force-adding fixes act in every evaluation; in the final one only those before this
+  // fix, since LAMMPS itself calls the ones after it once this fix returns
+  for (auto &ifix : modify->get_fix_list()) {
+    if (ifix == this) {
+      if (final) break;
+      continue;
+    }
+    if (ifix->setmask() & POST_FORCE) ifix->post_force(vflag);
+  }
 
   double e = force->bond->energy + (force->pair ? force->pair->eng_vdwl : 0.0), etot;
   MPI_Allreduce(&e, &etot, 1, MPI_DOUBLE, MPI_SUM, world);
@@ -405,7 +420,7 @@ void FixHFRACRelax::assemble_local(std::vector<double> &elems)
     if (type <= 0) continue;
     BeamInput in;
     int lo, hi;
-    beam->beam_input(bondlist[n][0], bondlist[n][1], type, in, lo, hi);
+    beam->bond_input(n, in, lo, hi);
     if (!newton_bond && lo >= nlocal) continue;    // the bond is also on the rank owning lo
     beam_hessian(in.rx, in.ry, in.d0, in.alpha0, in.dth_i, in.dth_j, in.c, el + 2);
     push(lo, hi);
@@ -559,8 +574,16 @@ int FixHFRACRelax::relax_newton()
       error->all(FLERR, Error::NOLASTLINE, "Fix hfrac/relax: Newton step is not finite");
     MPI_Bcast(duvec.data(), 3 * nmobile, MPI_DOUBLE, 0, world);
 
-    // apply the step; halve it while the energy rises and the residual does not fall
-    double scale = 1.0, applied = 0.0;
+    // apply the step, limited to a fifth of a bond length and 0.1 rad (a softened or
+    // disconnected part can make the linear step huge); halve it while the energy rises and the
+    // residual does not fall
+    double umax = 0.0, tmax = 0.0;
+    for (int a = 0; a < nmobile; a++) {
+      umax = std::max({umax, std::fabs(duvec[3 * a]), std::fabs(duvec[3 * a + 1])});
+      tmax = std::max(tmax, std::fabs(duvec[3 * a + 2]));
+    }
+    double scale = std::min({1.0, 0.2 * lscale / std::max(umax, 1e-300), 0.1 / std::max(tmax, 1e-300)});
+    double applied = 0.0;
     for (int tries = 0; tries < 6; tries++) {
       const double s = scale - applied;
       for (int i = 0; i < atom->nlocal; i++)
@@ -762,7 +785,7 @@ bool FixHFRACRelax::break_worst()
   int lo, hi;
   for (int n = 0; n < neighbor->nbondlist; n++) {
     if (bondlist[n][2] <= 0) continue;
-    const double tau = beam->evaluate(bondlist[n][0], bondlist[n][1], bondlist[n][2], res, lo, hi);
+    const double tau = beam->evaluate(n, res, lo, hi);
     const int64_t k = (int64_t) tag[lo] * base + tag[hi];
     if (tau > taumax || (tau == taumax && k < key)) {
       taumax = tau;
@@ -777,24 +800,21 @@ bool FixHFRACRelax::break_worst()
   MPI_Allreduce(&key, &kall, 1, MPI_INT64_T, MPI_MIN, world);
   const tagint tlo = kall / base, thi = kall % base;
 
-  // what the log needs, from the rank that owns the lower-tag atom
+  // what the log needs, from the one rank whose bond list holds the bond (with newton_bond off
+  // two ranks hold it: take the one that owns the lower-tag atom)
   double info[5] = {0, 0, 0, 0, 0}, iall[5];
-  const int ilo = atom->map(tlo), ihi = atom->map(thi);
-  if (ilo >= 0 && ilo < atom->nlocal && ihi >= 0) {
-    const int jhi = domain->closest_image(ilo, ihi);
-    for (int n = 0; n < neighbor->nbondlist; n++) {
-      const int a = bondlist[n][0], b = bondlist[n][1];
-      if (bondlist[n][2] > 0 &&
-          ((tag[a] == tlo && tag[b] == thi) || (tag[a] == thi && tag[b] == tlo))) {
-        beam->evaluate(a, b, bondlist[n][2], res, lo, hi);
-        break;
-      }
-    }
-    info[0] = 0.5 * (atom->x[ilo][0] + atom->x[jhi][0]);
-    info[1] = 0.5 * (atom->x[ilo][1] + atom->x[jhi][1]);
+  for (int n = 0; n < neighbor->nbondlist; n++) {
+    const int a = bondlist[n][0], b = bondlist[n][1];
+    if (bondlist[n][2] <= 0) continue;
+    if (!((tag[a] == tlo && tag[b] == thi) || (tag[a] == thi && tag[b] == tlo))) continue;
+    beam->evaluate(n, res, lo, hi);
+    if (!force->newton_bond && lo >= atom->nlocal) break;
+    info[0] = 0.5 * (atom->x[a][0] + atom->x[b][0]);
+    info[1] = 0.5 * (atom->x[a][1] + atom->x[b][1]);
     info[2] = res.strain;
     info[3] = std::max(std::fabs(res.phi_i), std::fabs(res.phi_j));
     info[4] = 1.0;
+    break;
   }
   MPI_Allreduce(info, iall, 5, MPI_DOUBLE, MPI_SUM, world);
 

@@ -38,7 +38,8 @@ class FixHFRACRelax : public Fix {
   // relax to the tolerance; returns the iterations used
   int relax();
   // forces, torques and total potential energy of the present state
-  double energy_force(int vflag);
+  // (final: the evaluation left for output, see the .cpp)
+  double energy_force(int vflag, bool final = false);
 
  protected:
   enum { NEWTON, FIRE, CG };

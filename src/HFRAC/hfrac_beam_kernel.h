@@ -177,8 +177,9 @@ namespace HFRAC_NS {
   static constexpr int MAX_REDRAW = 64;
 
   /* Gaussian draw N(mean, sd) for stream 'stream' of a bond, redrawn while not positive (the
-     result is the normal distribution truncated to > 0). After MAX_REDRAW failures, which needs
-     sd > mean / 2.5 or so, the mean is returned. */
+     result is the normal distribution truncated to > 0). With mean > 0 a draw fails with
+     probability below 1/2, so the fallback to the mean after MAX_REDRAW failures (probability
+     below 2^-64) is there only to bound the loop. */
   inline double hash_positive_gaussian(uint64_t seed, uint64_t lo, uint64_t hi, int stream,
                                        double mean, double sd)
   {
