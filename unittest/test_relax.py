@@ -8,7 +8,7 @@ import sys
 import numpy as np
 import pytest
 
-from conftest import TOP, commands, header, lammps_error, run_lmp
+from conftest import TOP, clean_env, commands, header, lammps_error, run_lmp
 from hfrac import Network, write_data
 from hfrac.packing import pack
 
@@ -101,11 +101,20 @@ def test_breaks_are_removed_and_become_contacts(tmp, lmps):
 
 @pytest.fixture(scope="module")
 def tension(tmp_path_factory):
+    """The tension example with the parameter set calibrated to E = 1.6 (see its header)."""
     out = tmp_path_factory.mktemp("tension")
     p = subprocess.run([sys.executable, os.path.join(UNIAXIAL, "run.py"), "--out", str(out),
-                        "--no-plots"], capture_output=True, text=True, timeout=900)
+                        "--no-plots", "--pot", "huang2013_E1.6"], capture_output=True, text=True,
+                       timeout=900, env=clean_env())
     assert p.returncode == 0, p.stdout[-2000:] + p.stderr[-2000:]
     return out, json.load(open(out / "uniaxial.json"))
+
+
+def test_tension_example_modulus_and_poisson_ratio(tension):
+    """E and nu of the tension example within 10 % of the paper's 1.6 and 0.25."""
+    _, res = tension
+    assert res["E"] == pytest.approx(1.6, rel=0.10)
+    assert res["nu"] == pytest.approx(0.25, rel=0.10)
 
 
 def test_tension_example_fails_by_a_transverse_crack(tension):

@@ -36,7 +36,8 @@ def run(args):
         write_triangles(data + ".triangles", net)
     var = {"data": data, "seed": args.seed, "sign": 1 if args.mode == "tension" else -1,
            "de": args.de, "steps": args.steps, "tol": args.tol, "method": args.method,
-           "compress": args.compression, "out": args.out, "potdir": os.path.join(TOP, "potentials")}
+           "compress": args.compression, "out": args.out, "potdir": os.path.join(TOP, "potentials"),
+           "pot": args.pot}
     cmd = sum((["-var", k, str(v)] for k, v in var.items()), [])
     log = os.path.join(args.out, "log.lammps")
     t0 = time.perf_counter()
@@ -65,7 +66,8 @@ def analyse(args, wall):
            "broken_total": int(broken[-1]), "load_steps": int(step[-1]), "wall_time_s": wall,
            "post_peak_drop": float((peak - sign * syy[-1]) / peak),
            "seed": args.seed, "packing_seed": args.packing_seed, "de": args.de, "tol": args.tol,
-           "method": args.method, "compression_in_eq3": args.compression, "ranks": args.np}
+           "method": args.method, "compression_in_eq3": args.compression, "ranks": args.np,
+           "pot": args.pot}
     with open(os.path.join(args.out, "uniaxial.json"), "w") as f:
         json.dump(res, f, indent=1)
     return res, s, ip
@@ -145,6 +147,7 @@ def main(argv=None):
     ap.add_argument("--tol", type=float, default=1e-6)
     ap.add_argument("--method", default="newton")
     ap.add_argument("--compression", default="no", help="compressive strain counts in eq. 3")
+    ap.add_argument("--pot", default="huang2013", help="parameter set in potentials/")
     ap.add_argument("--np", type=int, default=1)
     ap.add_argument("--no-plots", action="store_true")
     ap.add_argument("--out", default=os.path.join(HERE, "out"))

@@ -105,7 +105,8 @@ void BondHFRACBeam::bond_input(int n, BeamInput &in, int &lo, int &hi)
   if (cache_ncalls != neighbor->ncalls || (int) cache.size() != neighbor->nbondlist) {
     cache.resize(neighbor->nbondlist);
     for (int k = 0; k < neighbor->nbondlist; k++)
-      if (bondlist[k][2] > 0) beam_input(bondlist[k][0], bondlist[k][1], bondlist[k][2], cache[k], lo, hi);
+      if (bondlist[k][2] > 0)
+        beam_input(bondlist[k][0], bondlist[k][1], bondlist[k][2], cache[k], lo, hi);
     cache_ncalls = neighbor->ncalls;
   }
   int i1 = bondlist[n][0], i2 = bondlist[n][1];

@@ -32,8 +32,10 @@
 #include "neighbor.h"
 #include "pair.h"
 #include "pair_hfrac_contact.h"
+#include "platform.h"
 #include "update.h"
 
+#include <Eigen/Dense>
 #include <Eigen/SparseCholesky>
 #include <Eigen/SparseCore>
 
@@ -49,6 +51,7 @@ using namespace HFRAC_NS;
 static constexpr int NVECTOR = 7;
 static constexpr int ELEM = 38;    // element: two mobile indices and a 6 x 6 block
 static constexpr double REGULARISE = 1e-10;
+static constexpr int MAX_UPDATES = 150;    // low-rank columns before a refactorisation
 
 /* ---------------------------------------------------------------------- */
 
@@ -57,7 +60,126 @@ struct FixHFRACRelax::Solver {
   SpMat K;
   Eigen::SimplicialLDLT<SpMat> ldlt;
   bool have_factor = false, have_pattern = false;
-  std::vector<std::pair<int, int>> blocks;    // block pattern (a <= b)
+
+  /* Low-rank corrections since the last factorisation: each removed beam subtracts its Hessian
+     H = V L V^T (rank 3), so the preconditioner (K_f + U C U^T)^-1, C = -L, is applied exactly by
+     the Woodbury formula K_f^-1 - Z S^-1 Z^T with Z = K_f^-1 U and S = C^-1 + U^T Z. */
+  std::vector<std::vector<std::pair<int, double>>> U;    // sparse columns
+  std::vector<Eigen::VectorXd> Z;
+  std::vector<double> Cinv;
+  Eigen::MatrixXd S;
+  Eigen::PartialPivLU<Eigen::MatrixXd> Slu;
+
+  void clear_updates()
+  {
+    U.clear();
+    Z.clear();
+    Cinv.clear();
+    S.resize(0, 0);
+  }
+
+  bool factor()
+  {
+    ldlt.factorize(K);
+    have_factor = (ldlt.info() == Eigen::Success);
+    clear_updates();
+    return have_factor;
+  }
+
+  // a removed beam: its Hessian restricted to the mobile dofs
+  void add_removed(const std::vector<int> &dofs, const Eigen::MatrixXd &H)
+  {
+    Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(H);
+    const double lmax = es.eigenvalues().cwiseAbs().maxCoeff();
+    const int m0 = U.size();
+    for (int e = 0; e < (int) dofs.size(); e++) {
+      const double lam = es.eigenvalues()[e];
+      if (std::fabs(lam) <= 1e-10 * lmax) continue;
+      std::vector<std::pair<int, double>> col;
+      Eigen::VectorXd u = Eigen::VectorXd::Zero(K.rows());
+      for (int k = 0; k < (int) dofs.size(); k++) {
+        col.emplace_back(dofs[k], es.eigenvectors()(k, e));
+        u[dofs[k]] = es.eigenvectors()(k, e);
+      }
+      U.push_back(col);
+      Z.push_back(ldlt.solve(u));
+      Cinv.push_back(-1.0 / lam);
+    }
+    const int m = U.size();
+    if (m == m0) return;
+    S.conservativeResize(m, m);
+    for (int a = 0; a < m; a++)
+      for (int b = std::max(a, m0); b < m; b++) {
+        double v = 0.0;
+        for (auto &[row, val] : U[a]) v += val * Z[b][row];
+        S(a, b) = S(b, a) = v + (a == b ? Cinv[a] : 0.0);
+      }
+    Slu.compute(S);
+  }
+
+  Eigen::VectorXd precondition(const Eigen::VectorXd &r) const
+  {
+    Eigen::VectorXd y = ldlt.solve(r);
+    const int m = U.size();
+    if (m) {
+      Eigen::VectorXd w(m);
+      for (int a = 0; a < m; a++) {
+        double v = 0.0;
+        for (auto &[row, val] : U[a]) v += val * y[row];
+        w[a] = v;
+      }
+      const Eigen::VectorXd c = Slu.solve(w);
+      for (int a = 0; a < m; a++) y -= c[a] * Z[a];
+    }
+    return y;
+  }
+
+  // CG on K du = rhs preconditioned with the (updated) factor; true once |residual| <= stop
+  bool pcg(const Eigen::VectorXd &rhs, Eigen::VectorXd &du, double stop, int maxit, int &nlinear)
+  {
+    du.setZero();
+    Eigen::VectorXd r = rhs, z = precondition(r), p = z;
+    double rz = r.dot(z);
+    for (int k = 0; k < maxit; k++) {
+      const Eigen::VectorXd Kp = K * p;
+      const double pKp = p.dot(Kp);
+      if (!(pKp > 0.0)) return false;
+      const double alpha = rz / pKp;
+      du += alpha * p;
+      r -= alpha * Kp;
+      nlinear++;
+      if (r.norm() <= stop) return true;
+      z = precondition(r);
+      const double rz_new = r.dot(z);
+      p = z + (rz_new / rz) * p;
+      rz = rz_new;
+    }
+    return false;
+  }
+
+  /* solve with the present factor while CG converges within maxit iterations, else refactorise
+     and try once more (best effort: Newton's outer loop checks the true residual).
+     Returns 0, or 1 if the factorisation failed. */
+  int solve(const Eigen::VectorXd &rhs, Eigen::VectorXd &du, double stop, int maxit, int &nlinear,
+            int &nfactor)
+  {
+    if (have_factor && pcg(rhs, du, stop, maxit, nlinear)) return 0;
+    nfactor++;
+    if (!factor()) return 1;
+    pcg(rhs, du, stop, 10 * maxit, nlinear);
+    return 0;
+  }
+
+  // K -= H on the given dofs (a removed beam); the pattern holds every bonded pair
+  void subtract(const std::vector<int> &dofs, const Eigen::MatrixXd &H)
+  {
+    double *v = K.valuePtr();
+    for (size_t q = 0; q < dofs.size(); q++)
+      for (size_t p = 0; p < dofs.size(); p++) {
+        const long pos = find(dofs[p], dofs[q]);
+        if (pos >= 0) v[pos] -= H(p, q);
+      }
+  }
 
   // position of entry (row, col) in K's value array, -1 if not in the pattern
   long find(int row, int col) const
@@ -208,6 +330,7 @@ FixHFRACRelax::FixHFRACRelax(LAMMPS *_lmp, int narg, char **arg) :
     fflush(logfp);
   }
   if (method == NEWTON) solver = new Solver;
+  for (double &t : timing) t = 0.0;
 }
 
 FixHFRACRelax::~FixHFRACRelax()
@@ -305,8 +428,10 @@ int FixHFRACRelax::relax()
     it = relax_cg();
   step_iter += it;
   if (last_residual > tol && comm->me == 0)
-    error->warning(FLERR, "Fix hfrac/relax stopped at residual {:.3g} > tol {:.3g} after {} iterations "
-                   "(step {})", last_residual, tol, it, update->ntimestep);
+    error->warning(FLERR,
+                   "Fix hfrac/relax stopped at residual {:.3g} > tol {:.3g} after {} iterations "
+                   "(step {})",
+                   last_residual, tol, it, update->ntimestep);
   return it;
 }
 
@@ -316,6 +441,7 @@ int FixHFRACRelax::relax()
 
 double FixHFRACRelax::energy_force(int vflag, bool final)
 {
+  const double t0 = platform::walltime();
   if (reneighbor_next || neighbor->check_distance()) {
     domain->pbc();
     if (domain->box_change) {
@@ -351,6 +477,7 @@ double FixHFRACRelax::energy_force(int vflag, bool final)
 
   double e = force->bond->energy + (force->pair ? force->pair->eng_vdwl : 0.0), etot;
   MPI_Allreduce(&e, &etot, 1, MPI_DOUBLE, MPI_SUM, world);
+  timing[T_FORCE] += platform::walltime() - t0;
   return etot;
 }
 
@@ -483,7 +610,10 @@ int FixHFRACRelax::relax_newton()
   int it = 0;
   // the matrix is assembled at the first iteration and again only when convergence slows:
   // within one relaxation it changes by the (small) strain increments only
-  int assemble = 1;
+  // The matrix is assembled anew only when convergence slows (new contacts, large rotations):
+  // between load steps it changes by the small strain increments only, and a removed beam is
+  // subtracted from it exactly (break_worst).
+  int assemble = solver->have_pattern ? 0 : 1;
   for (; it < maxiter && resid > tol; it++) {
     // residual forces and torques, and the stiffness elements, on rank 0
     res_loc.clear();
@@ -495,6 +625,7 @@ int FixHFRACRelax::relax_newton()
         res_loc.push_back(atom->torque[i][2]);
       }
     gather(res_loc, res_all);
+    const double t0 = platform::walltime();
     if (assemble) {
       assemble_local(lbuf);
       gather(lbuf, gbuf);
@@ -526,43 +657,12 @@ int FixHFRACRelax::relax_newton()
           solver->fill(nmobile, lbuf, nel, reg);
         }
       }
-      // preconditioned CG with the last factor; refactor when it needs too many iterations
-      bool solved = false;
-      if (solver->have_factor) {
-        du.setZero();
-        Eigen::VectorXd r = rhs, z = solver->ldlt.solve(r), p = z;
-        double rz = r.dot(z);
-        // inexact Newton: solve only as far as the outer tolerance needs
-        const double stop = std::max(1e-12 * rhs.norm(), 0.1 * tol * fscale);
-        for (int k = 0; k < refactor_iters; k++) {
-          const Eigen::VectorXd Kp = solver->K * p;
-          const double pKp = p.dot(Kp);
-          if (!(pKp > 0.0)) break;
-          const double alpha = rz / pKp;
-          du += alpha * p;
-          r -= alpha * Kp;
-          step_linear++;
-          if (r.norm() <= stop) {
-            solved = true;
-            break;
-          }
-          z = solver->ldlt.solve(r);
-          const double rz_new = r.dot(z);
-          p = z + (rz_new / rz) * p;
-          rz = rz_new;
-        }
-      }
-      if (!solved) {
-        solver->ldlt.factorize(solver->K);
-        step_factor++;
-        solver->have_factor = (solver->ldlt.info() == Eigen::Success);
-        if (!solver->have_factor)
-          status = 1;
-        else {
-          du = solver->ldlt.solve(rhs);
-          step_linear++;
-        }
-      }
+      // inexact Newton: solve only as far as the outer tolerance needs
+      const double stop = std::max(1e-12 * rhs.norm(), 0.1 * tol * fscale);
+      const double t1 = platform::walltime();
+      timing[T_ASSEMBLE] += t1 - t0;
+      status = solver->solve(rhs, du, stop, refactor_iters, step_linear, step_factor);
+      timing[T_SOLVE] += platform::walltime() - t1;
       if (status == 0 && !du.allFinite()) status = 2;
       Eigen::Map<Eigen::VectorXd>(duvec.data(), 3 * nmobile) = du;
     }
@@ -582,7 +682,8 @@ int FixHFRACRelax::relax_newton()
       umax = std::max({umax, std::fabs(duvec[3 * a]), std::fabs(duvec[3 * a + 1])});
       tmax = std::max(tmax, std::fabs(duvec[3 * a + 2]));
     }
-    double scale = std::min({1.0, 0.2 * lscale / std::max(umax, 1e-300), 0.1 / std::max(tmax, 1e-300)});
+    double scale =
+        std::min({1.0, 0.2 * lscale / std::max(umax, 1e-300), 0.1 / std::max(tmax, 1e-300)});
     double applied = 0.0;
     for (int tries = 0; tries < 6; tries++) {
       const double s = scale - applied;
@@ -803,6 +904,8 @@ bool FixHFRACRelax::break_worst()
   // what the log needs, from the one rank whose bond list holds the bond (with newton_bond off
   // two ranks hold it: take the one that owns the lower-tag atom)
   double info[5] = {0, 0, 0, 0, 0}, iall[5];
+  double hbond[ELEM + 1], hall[ELEM + 1];
+  std::fill(hbond, hbond + ELEM + 1, 0.0);
   for (int n = 0; n < neighbor->nbondlist; n++) {
     const int a = bondlist[n][0], b = bondlist[n][1];
     if (bondlist[n][2] <= 0) continue;
@@ -814,9 +917,42 @@ bool FixHFRACRelax::break_worst()
     info[2] = res.strain;
     info[3] = std::max(std::fabs(res.phi_i), std::fabs(res.phi_j));
     info[4] = 1.0;
+    if (method == NEWTON) {    // the beam's stiffness, for the update of the factorisation
+      BeamInput in;
+      beam->bond_input(n, in, lo, hi);
+      hbond[0] = mobile_index[tag[lo]];
+      hbond[1] = mobile_index[tag[hi]];
+      beam_hessian(in.rx, in.ry, in.d0, in.alpha0, in.dth_i, in.dth_j, in.c, hbond + 2);
+      hbond[ELEM] = 1.0;
+    }
     break;
   }
   MPI_Allreduce(info, iall, 5, MPI_DOUBLE, MPI_SUM, world);
+
+  // downdate the matrix, and the factorisation used as preconditioner, by the removed beam
+  if (method == NEWTON) {
+    const double t0 = platform::walltime();
+    MPI_Reduce(hbond, hall, ELEM + 1, MPI_DOUBLE, MPI_SUM, 0, world);
+    if (comm->me == 0 && solver->have_pattern && hall[ELEM] == 1.0) {
+      const int idx[2] = {(int) hall[0], (int) hall[1]};
+      std::vector<int> dofs, loc;
+      for (int A = 0; A < 2; A++)
+        if (idx[A] >= 0)
+          for (int p = 0; p < 3; p++) {
+            dofs.push_back(3 * idx[A] + p);
+            loc.push_back(3 * A + p);
+          }
+      Eigen::MatrixXd H(dofs.size(), dofs.size());
+      for (size_t p = 0; p < dofs.size(); p++)
+        for (size_t q = 0; q < dofs.size(); q++) H(p, q) = hall[2 + 6 * loc[p] + loc[q]];
+      if (!dofs.empty()) solver->subtract(dofs, H);
+      if ((int) solver->U.size() + 3 > MAX_UPDATES)
+        solver->have_factor = false;    // refactorise at the next solve instead
+      else if (!dofs.empty() && solver->have_factor)
+        solver->add_removed(dofs, H);
+    }
+    timing[T_UPDATE] += platform::walltime() - t0;
+  }
 
   remove_bond(tlo, thi);
   nbroken++;
@@ -868,6 +1004,16 @@ void FixHFRACRelax::remove_bond(tagint tlo, tagint thi)
 }
 
 /* ---------------------------------------------------------------------- */
+
+void FixHFRACRelax::post_run()
+{
+  if (comm->me == 0)
+    utils::logmesg(lmp,
+                   "fix hfrac/relax: {} beams removed; wall time in forces {:.3f} s, "
+                   "assembly {:.3f} s, linear solves {:.3f} s, beam-removal updates {:.3f} s\n",
+                   nbroken, timing[T_FORCE], timing[T_ASSEMBLE], timing[T_SOLVE], timing[T_UPDATE]);
+  for (double &t : timing) t = 0.0;
+}
 
 double FixHFRACRelax::compute_scalar()
 {

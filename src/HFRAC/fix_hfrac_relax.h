@@ -31,6 +31,7 @@ class FixHFRACRelax : public Fix {
   double compute_vector(int) override;
   void write_restart(FILE *) override;
   void restart(char *) override;
+  void post_run() override;
 
   // relax; then remove the most overloaded beam and relax again until no beam exceeds eq. 3
   // (at most maxbreak removals); returns the number of beams removed
@@ -63,6 +64,8 @@ class FixHFRACRelax : public Fix {
   bigint nbroken;
   int step_breaks, step_relax, step_iter, step_linear, step_factor, last_iter;
   double last_residual;
+  enum { T_FORCE, T_ASSEMBLE, T_SOLVE, T_UPDATE, NTIMING };
+  double timing[NTIMING];    // wall time by part, printed after each run
 
   double residual();
   void rotate(int i, double dtheta);
