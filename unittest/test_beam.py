@@ -229,8 +229,11 @@ def test_contact_repels_unbonded_only(tmp, lmps):
     x[ids == 2, 0] = 0.9
     lmp.command("run 0 post no")
     f = lmp.numpy.extract_atom("f")
-    assert f[ids == 2, 0][0] == pytest.approx(kc * 0.1, rel=1e-12)
-    assert lmp.get_thermo("epair") == pytest.approx(0.5 * kc * 0.01, rel=1e-12)
+    # linear beyond the stiffness onset w = 1e-3 d_c: force k_c (delta - w/2)
+    w = 1e-3 * 1.0
+    assert f[ids == 2, 0][0] == pytest.approx(kc * (0.1 - w / 2), rel=1e-12)
+    assert lmp.get_thermo("epair") == pytest.approx(kc * ((0.1 - w / 2) ** 2 / 2 + w * w / 24),
+                                                    rel=1e-12)
     # reference distance 0.8 < 1.0 (overlapping packing): stress-free at 0.8, contact below it
     lmp = two_discs(tmp, lmps, 0.8, bonded=False, kc=kc)
     lmp.command("run 0 post no")
@@ -239,7 +242,15 @@ def test_contact_repels_unbonded_only(tmp, lmps):
     ids = lmp.numpy.extract_atom("id")
     x[ids == 2, 0] = 0.75
     lmp.command("run 0 post no")
-    assert lmp.numpy.extract_atom("f")[ids == 2, 0][0] == pytest.approx(kc * 0.05, rel=1e-12)
+    w = 1e-3 * 0.8
+    assert lmp.numpy.extract_atom("f")[ids == 2, 0][0] == pytest.approx(kc * (0.05 - w / 2),
+                                                                        rel=1e-12)
+    # inside the onset the force is k_c delta^2 / (2 w): continuous force and stiffness
+    x = lmp.numpy.extract_atom("x")
+    ids = lmp.numpy.extract_atom("id")
+    x[ids == 2, 0] = 0.8 - 0.5 * w
+    lmp.command("run 0 post no")
+    assert lmp.numpy.extract_atom("f")[ids == 2, 0][0] == pytest.approx(kc * w / 8, rel=1e-9)
     # bonded and compressed: only the beam acts
     lmp = two_discs(tmp, lmps, 1.0, bonded=True, kc=kc)
     lmp.command("run 0 post no")
@@ -276,7 +287,8 @@ BAD = [
     ("bond_coeff 1 foo 3", "Unknown bond_coeff hfrac/beam keyword foo"),
     ("bond_coeff 1 kn abc 0.1", "Expected floating point parameter instead of 'abc'"),
     ("bond_coeff 3 kn 1 0", "Numeric index 3 is out of bounds (1-1)"),
-    ("pair_style hfrac/contact 2.0", "Pair style hfrac/contact takes no arguments"),
+    ("pair_style hfrac/contact 2.0", "Unknown pair_style hfrac/contact keyword 2.0"),
+    ("pair_style hfrac/contact onset 2", "Pair style hfrac/contact onset must be in (0, 1), not 2"),
     ("pair_coeff * * -1", "Pair_coeff hfrac/contact kc must be >= 0, not -1"),
     ("pair_coeff * *", "Pair_coeff hfrac/contact needs: I J kc (got 2 arguments)"),
 ]
@@ -300,6 +312,7 @@ def test_bad_input_gives_one_line_error(tmp, line, message):
     (("dimension 2", "dimension 3"), "requires dimension 2 (3d is not implemented)"),
     (("comm_modify vel yes", ""), "requires comm_modify vel yes"),
     (("special_bonds lj 0 1 1", "special_bonds lj 1 1 1"), "requires special_bonds lj 0 1 1"),
+    (("coul 1 1 1", "coul 0 1 1"), "requires special_bonds lj 0 1 1 coul 1 1 1"),
 ])
 def test_bad_setup_gives_one_line_error(tmp, change, message):
     write_data(tmp / "net.data", perturbed_lattice(3, 3))

@@ -66,7 +66,9 @@ def uniaxial(data, out, extra=""):
 
 
 def test_break_sequence_independent_of_ranks(tmp):
-    """The same beams break in the same order for 1, 2 and 4 ranks."""
+    """The same beams break in the same order for 1, 2 and 4 ranks, at the example's default
+    tolerance. Forces are summed in an order that depends on the decomposition, so relaxed
+    states agree to roundoff only, and tau to a few ulps times the condition of the relaxation."""
     data, _ = small_sample(tmp)
     seqs = {}
     for np_ in (1, 2, 4):
@@ -79,9 +81,7 @@ def test_break_sequence_independent_of_ranks(tmp):
     for np_ in (2, 4):
         assert len(seqs[np_]) == len(seqs[1])
         np.testing.assert_array_equal(seqs[np_][:, :3], seqs[1][:, :3])
-        # each run stops at a residual below tol = 1e-6 of a breaking force, by different roundoff
-        # paths, so tau (of order 1) agrees to a small multiple of tol, not to machine precision
-        np.testing.assert_allclose(seqs[np_][:, 3], seqs[1][:, 3], rtol=1e-4)
+        np.testing.assert_allclose(seqs[np_][:, 3], seqs[1][:, 3], rtol=1e-9)
 
 
 def test_breaks_are_removed_and_become_contacts(tmp, lmps):

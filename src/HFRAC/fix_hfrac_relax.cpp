@@ -430,8 +430,8 @@ int FixHFRACRelax::relax()
   if (last_residual > tol && comm->me == 0)
     error->warning(FLERR,
                    "Fix hfrac/relax stopped at residual {:.3g} > tol {:.3g} after {} iterations "
-                   "(step {})",
-                   last_residual, tol, it, update->ntimestep);
+                   "(step {}, largest on atom {})",
+                   last_residual, tol, it, update->ntimestep, worst_tag);
   return it;
 }
 
@@ -483,15 +483,25 @@ double FixHFRACRelax::energy_force(int vflag, bool final)
 
 double FixHFRACRelax::residual()
 {
-  double r = 0.0;
+  // largest force or torque / length over the group, and the atom that carries it
+  struct {
+    double r;
+    int tag;
+  } loc = {0.0, 0}, all;
   double **f = atom->f, **t = atom->torque;
   const double tscale = 1.0 / lscale;
   for (int i = 0; i < atom->nlocal; i++)
-    if (atom->mask[i] & groupbit)
-      r = std::max({r, std::fabs(f[i][0]), std::fabs(f[i][1]), std::fabs(t[i][2]) * tscale});
-  double rall;
-  MPI_Allreduce(&r, &rall, 1, MPI_DOUBLE, MPI_MAX, world);
-  return rall / fscale;
+    if (atom->mask[i] & groupbit) {
+      const double r =
+          std::max({std::fabs(f[i][0]), std::fabs(f[i][1]), std::fabs(t[i][2]) * tscale});
+      if (r > loc.r) {
+        loc.r = r;
+        loc.tag = (int) atom->tag[i];
+      }
+    }
+  MPI_Allreduce(&loc, &all, 1, MPI_DOUBLE_INT, MPI_MAXLOC, world);
+  worst_tag = all.tag;
+  return all.r / fscale;
 }
 
 void FixHFRACRelax::rotate(int i, double dtheta)
@@ -567,8 +577,11 @@ void FixHFRACRelax::assemble_local(std::vector<double> &elems)
       const double dx = x[j][0] - x[i][0], dy = x[j][1] - x[i][1];
       const double r2 = dx * dx + dy * dy, dc = contact->contact_distance(i, j);
       if (r2 >= dc * dc) continue;
-      // Gauss-Newton stiffness k_c n n^T (the negative geometric term is left out)
-      const double k = contact->stiffness(type[i], type[j]) / r2;
+      // Gauss-Newton stiffness k n n^T (the negative geometric term is left out)
+      double energy, force, stiff;
+      contact->law(dc - std::sqrt(r2), contact->stiffness(type[i], type[j]), dc, energy, force,
+                   stiff);
+      const double k = stiff / r2;
       const double nn[3] = {dx * dx * k, dx * dy * k, dy * dy * k};
       std::fill(el + 2, el + ELEM, 0.0);
       double *H = el + 2;
@@ -587,7 +600,6 @@ void FixHFRACRelax::assemble_local(std::vector<double> &elems)
 int FixHFRACRelax::relax_newton()
 {
   const int me = comm->me, nprocs = comm->nprocs;
-  const int nlocal = atom->nlocal;
   std::vector<int> counts(nprocs), displs(nprocs);
   auto gather = [&](std::vector<double> &loc, std::vector<double> &glob) {
     int n = loc.size();
@@ -614,10 +626,11 @@ int FixHFRACRelax::relax_newton()
   // between load steps it changes by the small strain increments only, and a removed beam is
   // subtracted from it exactly (break_worst).
   int assemble = solver->have_pattern ? 0 : 1;
+  MPI_Bcast(&assemble, 1, MPI_INT, 0, world);    // the matrix lives on rank 0
   for (; it < maxiter && resid > tol; it++) {
     // residual forces and torques, and the stiffness elements, on rank 0
     res_loc.clear();
-    for (int i = 0; i < nlocal; i++)
+    for (int i = 0; i < atom->nlocal; i++)    // atoms may have migrated: nlocal is not constant
       if (atom->mask[i] & groupbit) {
         res_loc.push_back(mobile_index[atom->tag[i]]);
         res_loc.push_back(atom->f[i][0]);
@@ -674,9 +687,10 @@ int FixHFRACRelax::relax_newton()
       error->all(FLERR, Error::NOLASTLINE, "Fix hfrac/relax: Newton step is not finite");
     MPI_Bcast(duvec.data(), 3 * nmobile, MPI_DOUBLE, 0, world);
 
-    // apply the step, limited to a fifth of a bond length and 0.1 rad (a softened or
-    // disconnected part can make the linear step huge); halve it while the energy rises and the
-    // residual does not fall
+    // Apply the step, limited to a fifth of a bond length and 0.1 rad (a softened or
+    // disconnected part can make the linear step huge), halved while the residual does not fall.
+    // The residual, not the energy, judges the step: forces added by other fixes (an applied
+    // load, fluid pressure) need not derive from an energy that this fix could evaluate.
     double umax = 0.0, tmax = 0.0;
     for (int a = 0; a < nmobile; a++) {
       umax = std::max({umax, std::fabs(duvec[3 * a]), std::fabs(duvec[3 * a + 1])});
@@ -685,7 +699,8 @@ int FixHFRACRelax::relax_newton()
     double scale =
         std::min({1.0, 0.2 * lscale / std::max(umax, 1e-300), 0.1 / std::max(tmax, 1e-300)});
     double applied = 0.0;
-    for (int tries = 0; tries < 6; tries++) {
+    static constexpr int NTRY = 12;
+    for (int tries = 0; tries < NTRY; tries++) {
       const double s = scale - applied;
       for (int i = 0; i < atom->nlocal; i++)
         if (atom->mask[i] & groupbit) {
@@ -697,9 +712,9 @@ int FixHFRACRelax::relax_newton()
       applied = scale;
       const double e_new = energy_force(0);
       const double r_new = residual();
-      const bool better = (e_new <= energy + 1e-12 * std::fabs(energy)) || (r_new < 0.5 * resid);
-      if (better || tries == 5) {
-        assemble = (r_new > 0.1 * resid) ? 1 : 0;
+      const bool accept = r_new < resid;
+      if (accept || tries == NTRY - 1) {
+        assemble = (r_new > 0.1 * resid || tries > 0) ? 1 : 0;
         energy = e_new;
         resid = r_new;
         break;

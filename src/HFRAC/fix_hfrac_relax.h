@@ -64,6 +64,7 @@ class FixHFRACRelax : public Fix {
   bigint nbroken;
   int step_breaks, step_relax, step_iter, step_linear, step_factor, last_iter;
   double last_residual;
+  int worst_tag;    // atom with the largest residual
   enum { T_FORCE, T_ASSEMBLE, T_SOLVE, T_UPDATE, NTIMING };
   double timing[NTIMING];    // wall time by part, printed after each run
 

@@ -1,6 +1,7 @@
 /* ----------------------------------------------------------------------
    HFRAC: linear repulsion between discs that are not (or no longer) bonded.
-   Two discs repel with k_c (d_c - d) when closer than d_c, where d_c = r_i + r_j,
+   Two discs repel with k_c (d_c - d) (with a smooth onset, see law()) when closer than d_c,
+   where d_c = r_i + r_j,
    or their reference distance if that is smaller: a dense packing has overlapping
    discs, and its reference state must stay stress-free when a bond breaks.
    Bonded pairs are excluded through special_bonds lj 0 1 1.
@@ -27,7 +28,7 @@ using namespace HFRAC_NS;
 /* ---------------------------------------------------------------------- */
 
 PairHFRACContact::PairHFRACContact(LAMMPS *_lmp) :
-    Pair(_lmp), kc(nullptr), ref_index(-1), max_radius(0.0)
+    Pair(_lmp), kc(nullptr), ref_index(-1), max_radius(0.0), onset(1e-3)
 {
   writedata = 1;
   single_enable = 1;
@@ -91,18 +92,16 @@ void PairHFRACContact::compute(int eflag, int vflag)
       const double dc = contact_distance(i, j);
       if (rsq >= dc * dc) continue;
       const double r = std::sqrt(rsq);
-      const double k = kc[itype][type[j]];
-      const double overlap = dc - r;
-      const double fpair = k * overlap / r;
+      double energy, force, stiff;
+      law(dc - r, kc[itype][type[j]], dc, energy, force, stiff);
+      const double fpair = force / r;
       f[i][0] += delx * fpair;
       f[i][1] += dely * fpair;
       if (newton_pair || j < nlocal) {
         f[j][0] -= delx * fpair;
         f[j][1] -= dely * fpair;
       }
-      if (evflag)
-        ev_tally(i, j, nlocal, newton_pair, 0.5 * k * overlap * overlap, 0.0, fpair, delx, dely,
-                 0.0);
+      if (evflag) ev_tally(i, j, nlocal, newton_pair, energy, 0.0, fpair, delx, dely, 0.0);
     }
   }
   if (vflag_fdotr) virial_fdotr_compute();
@@ -123,9 +122,20 @@ void PairHFRACContact::allocate()
 
 /* ---------------------------------------------------------------------- */
 
-void PairHFRACContact::settings(int narg, char ** /*arg*/)
+void PairHFRACContact::settings(int narg, char **arg)
 {
-  if (narg != 0) error->all(FLERR, "Pair style hfrac/contact takes no arguments");
+  int iarg = 0;
+  while (iarg < narg) {
+    if (strcmp(arg[iarg], "onset") == 0) {
+      if (iarg + 2 > narg) utils::missing_cmd_args(FLERR, "pair_style hfrac/contact onset", error);
+      onset = utils::numeric(FLERR, arg[iarg + 1], false, lmp);
+      if (onset <= 0.0 || onset >= 1.0)
+        error->all(FLERR, iarg + 2, "Pair style hfrac/contact onset must be in (0, 1), not {}",
+                   onset);
+      iarg += 2;
+    } else
+      error->all(FLERR, iarg + 1, "Unknown pair_style hfrac/contact keyword {}", arg[iarg]);
+  }
 }
 
 /* ----------------------------------------------------------------------
@@ -161,10 +171,13 @@ void PairHFRACContact::init_style()
   if (domain->dimension != 2)
     error->all(FLERR, "Pair style hfrac/contact requires dimension 2 (3d is not implemented)");
   if (!atom->radius_flag) error->all(FLERR, "Pair style hfrac/contact requires per-atom radius");
-  if (atom->molecular != Atom::ATOMIC && force->special_lj[1] != 0.0)
+  if (atom->molecular != Atom::ATOMIC &&
+      (force->special_lj[1] != 0.0 || force->special_lj[2] != 1.0 || force->special_lj[3] != 1.0 ||
+       force->special_coul[1] != 1.0 || force->special_coul[2] != 1.0 ||
+       force->special_coul[3] != 1.0))
     error->all(FLERR,
-               "Pair style hfrac/contact requires special_bonds lj 0 1 1 so that bonded "
-               "discs feel only their beam");
+               "Pair style hfrac/contact requires special_bonds lj 0 1 1 coul 1 1 1 so "
+               "that bonded discs feel only their beam and broken ones become contacts");
 
   ref_index = reference_index(lmp);
   capture_reference(lmp, ref_index);
@@ -185,6 +198,17 @@ double PairHFRACContact::init_one(int i, int j)
 }
 
 /* ---------------------------------------------------------------------- */
+
+void PairHFRACContact::write_restart_settings(FILE *fp)
+{
+  fwrite(&onset, sizeof(double), 1, fp);
+}
+
+void PairHFRACContact::read_restart_settings(FILE *fp)
+{
+  if (comm->me == 0) utils::sfread(FLERR, &onset, sizeof(double), 1, fp, nullptr, error);
+  MPI_Bcast(&onset, 1, MPI_DOUBLE, 0, world);
+}
 
 void PairHFRACContact::write_restart(FILE *fp)
 {
@@ -231,7 +255,8 @@ double PairHFRACContact::single(int i, int j, int itype, int jtype, double rsq,
   const double dc = contact_distance(i, j);
   if (rsq >= dc * dc) return 0.0;
   const double r = std::sqrt(rsq);
-  const double overlap = dc - r;
-  fforce = kc[itype][jtype] * overlap / r;
-  return 0.5 * kc[itype][jtype] * overlap * overlap;
+  double energy, force, stiff;
+  law(dc - r, kc[itype][jtype], dc, energy, force, stiff);
+  fforce = force / r;
+  return energy;
 }
