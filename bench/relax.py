@@ -1,5 +1,6 @@
 #!/usr/bin/env python3
-"""Benchmarks of fix hfrac/relax (issue 3). Prints ratios and tables; writes bench/out/*.json, *.md, *.png.
+"""Benchmarks of fix hfrac/relax (issue 3). Prints tables; writes bench/results/{error,scaling}.{md,json} and error_vs_time.png
+(runs go to bench/out/, not kept).
 
   ./hfrac bench relax error     error against run time: tolerance, load step and method on the tension test
   ./hfrac bench relax scaling   time per relaxation and per broken beam against system size, serial and
@@ -21,7 +22,8 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 TOP = os.path.dirname(HERE)
 sys.path.insert(0, os.path.join(TOP, "python"))
 INPUT = os.path.join(TOP, "examples", "uniaxial", "in.uniaxial")
-OUT = os.path.join(HERE, "out")
+OUT = os.path.join(HERE, "out")            # the runs (ignored by git)
+RESULTS = os.path.join(HERE, "results")    # the tables and figures (kept)
 
 
 def lmp_run(workdir, variables, np_=1, extra=None):
@@ -37,7 +39,7 @@ def lmp_run(workdir, variables, np_=1, extra=None):
 
 
 def peak(workdir):
-    s = np.loadtxt(os.path.join(workdir, "stress_strain.txt"))
+    s = np.loadtxt(os.path.join(workdir, "stress_strain.csv"), delimiter=",", skiprows=1)
     i = int(np.argmax(s[:, 3]))
     return {"peak_stress": s[i, 3], "strain_at_peak": s[i, 1], "broken_at_peak": int(s[i, 4]),
             "broken_total": int(s[-1, 4])}
@@ -81,7 +83,7 @@ def error(args):
                      f"{r['broken_at_peak_diff']} |")
     table.append(f"\nReference runs (tol 1e-10): 50x100 with load step 5e-6 took {wall:.1f} s, "
                  f"20x40 with load step 2e-5 took {swall:.1f} s.")
-    write(os.path.join(OUT, "error"), {"reference": ref, "reference_small": sref, "rows": rows}, table)
+    write("error", {"reference": ref, "reference_small": sref, "rows": rows}, table)
     plot_error(rows)
 
 
@@ -107,7 +109,7 @@ def plot_error(rows):
     ax.set_ylabel("relative error of the peak stress")
     ax.legend()
     fig.tight_layout()
-    fig.savefig(os.path.join(OUT, "error", "error_vs_time.png"), dpi=120)
+    fig.savefig(os.path.join(RESULTS, "error_vs_time.png"), dpi=120)
 
 
 def scaling(args):
@@ -123,7 +125,7 @@ def scaling(args):
             wall = lmp_run(d, {"data": data, "steps": 2, "tol": 1e-6}, np_)
             rows.append({"size": name, "discs": n, "ranks": np_, "what": "newton, 2 load steps",
                          "wall_time_s": wall, "timing": timing(d)})
-    write(os.path.join(OUT, "scaling"), {"rows": rows},
+    write("scaling", {"rows": rows},
           ["| discs | ranks | what | wall time (s) | forces / assembly / solves / updates (s) |",
            "|---|---|---|---|---|"] +
           [f"| {r['discs']} | {r['ranks']} | {r['what']} | {r['wall_time_s']:.2f} | {r['timing']} |" for r in rows])
@@ -136,11 +138,11 @@ def timing(d):
     return ""
 
 
-def write(d, obj, table):
-    os.makedirs(d, exist_ok=True)
-    with open(os.path.join(d, "results.json"), "w") as f:
+def write(name, obj, table):
+    os.makedirs(RESULTS, exist_ok=True)
+    with open(os.path.join(RESULTS, f"{name}.json"), "w") as f:
         json.dump(obj, f, indent=1)
-    with open(os.path.join(d, "results.md"), "w") as f:
+    with open(os.path.join(RESULTS, f"{name}.md"), "w") as f:
         f.write("\n".join(table) + "\n")
     print("\n".join(table))
 

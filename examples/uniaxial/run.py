@@ -2,7 +2,7 @@
 """Uniaxial tension or compression of the paper's calibration sample (section 3, Figs. 3-4).
 
 Makes the packing, runs in.uniaxial through the lammps Python module (or mpirun with --np),
-then writes to --out: stress_strain.txt (every load step), breaks.txt (every removed beam),
+then writes to --out: stress_strain.csv (every load step), breaks.txt (every removed beam),
 uniaxial.json (E, nu, peak stress, strain at peak, broken beams, wall time), stress_strain.png,
 and fields.png (axial stress before and after failure, and the crack pattern, like Fig. 3).
 
@@ -53,7 +53,7 @@ def run(args):
 
 
 def analyse(args, wall):
-    s = np.loadtxt(os.path.join(args.out, "stress_strain.txt"))
+    s = np.loadtxt(os.path.join(args.out, "stress_strain.csv"), delimiter=",", skiprows=1)
     step, eyy, exx, syy, broken = s[:, 0], s[:, 1], s[:, 2], s[:, 3], s[:, 4]
     sign = 1.0 if args.mode == "tension" else -1.0
     ip = int(np.argmax(sign * syy))

@@ -45,6 +45,9 @@ def in_holes(xy, holes):
 def hole_area(holes):
     a = 0.0
     for h in holes:
+        if h[0] not in ("circle", "rect") or len(h) != (4 if h[0] == "circle" else 5):
+            raise ValueError(f"unknown hole shape {h!r}: use ('circle', cx, cy, r) or "
+                             "('rect', x0, y0, x1, y1)")
         a += math.pi * h[3] ** 2 if h[0] == "circle" else (h[3] - h[1]) * (h[4] - h[2])
     return a
 
