@@ -112,23 +112,111 @@ def plot_error(rows):
     fig.savefig(os.path.join(RESULTS, "error_vs_time.png"), dpi=120)
 
 
+MINCG = """
+dimension 2
+units lj
+atom_style bpm/sphere
+boundary s s p
+comm_modify vel yes cutoff 4.5
+newton on off
+special_bonds lj 0 1 1 coul 1 1 1
+neighbor 0.3 bin
+neigh_modify every 1 delay 0 check yes
+bond_style hfrac/beam
+pair_style hfrac/contact
+read_data {data}
+pair_coeff * * 1.0
+variable seed index 1
+include {pot}/huang2013.hfrac
+variable ylo equal bound(all,ymin)
+variable yhi equal bound(all,ymax)
+region rbot block INF INF INF $(v_ylo+2.0) INF INF
+region rtop block INF INF $(v_yhi-2.0) INF INF INF
+group bottom region rbot
+group top region rtop
+group bands union bottom top
+run 0 post no
+displace_atoms top move 0 $({de}*0.5*(v_yhi-v_ylo)) 0 units box
+displace_atoms bottom move 0 $(-{de}*0.5*(v_yhi-v_ylo)) 0 units box
+fix hold bands setforce 0 0 0
+min_style cg
+minimize 0 {ftol} 1000000 10000000
+"""
+
+
+def per_step(d0, d1, data, var, np_=1):
+    """Wall time of one load-step relaxation: runs of 3 and 1 load steps, difference / 2."""
+    t1 = lmp_run(d0, {"data": data, "steps": 1, **var}, np_)
+    t3 = lmp_run(d1, {"data": data, "steps": 3, **var}, np_)
+    return (t3 - t1) / 2
+
+
 def scaling(args):
     sizes = {"1e3": (20, 40), "1e4": (70, 140), "1e5": (220, 440)}
     rows = []
+    tol, de = 1e-6, 2e-5
     for name in args.sizes:
         w, h = sizes[name]
         data = sample(f"scaling_{name}", w, h)
         n = int(open(data).read().split("\n")[2].split()[0])
+        base = os.path.join(OUT, "scaling", name)
+        r = {"size": name, "discs": n}
         for np_ in (1, 2):
-            d = os.path.join(OUT, "scaling", f"{name}_np{np_}")
-            # two load steps of tension: setup relaxation and one increment, no breaking
-            wall = lmp_run(d, {"data": data, "steps": 2, "tol": 1e-6}, np_)
-            rows.append({"size": name, "discs": n, "ranks": np_, "what": "newton, 2 load steps",
-                         "wall_time_s": wall, "timing": timing(d)})
-    write("scaling", {"rows": rows},
-          ["| discs | ranks | what | wall time (s) | forces / assembly / solves / updates (s) |",
-           "|---|---|---|---|---|"] +
-          [f"| {r['discs']} | {r['ranks']} | {r['what']} | {r['wall_time_s']:.2f} | {r['timing']} |" for r in rows])
+            r[f"newton_np{np_}"] = per_step(base + f"_n{np_}a", base + f"_n{np_}b", data,
+                                            {"tol": tol, "de": de, "break": "no"}, np_)
+        if name != "1e5":
+            r["fire_np1"] = per_step(base + "_fa", base + "_fb", data,
+                                     {"tol": tol, "de": de, "method": "fire"})
+            # LAMMPS minimize cg on positions only, to a 2-norm force below tol * f_ref
+            d = base + "_mincg"
+            os.makedirs(d, exist_ok=True)
+            inp = os.path.join(d, "in.mincg")
+            open(inp, "w").write(MINCG.format(data=data, pot=os.path.join(TOP, "potentials"),
+                                              de=de, ftol=tol * 0.003))
+            t = time.perf_counter()
+            subprocess.run(["lmp", "-in", inp, "-log", os.path.join(d, "log.lammps"), "-screen",
+                            "none"], check=True)
+            r["mincg_np1_incl_setup"] = time.perf_counter() - t
+            # the same input without the minimisation, to subtract the setup
+            open(inp, "w").write(MINCG.format(data=data, pot=os.path.join(TOP, "potentials"),
+                                              de=de, ftol=tol * 0.003).replace("minimize", "#"))
+            t = time.perf_counter()
+            subprocess.run(["lmp", "-in", inp, "-log", "none", "-screen", "none"], check=True)
+            r["mincg_np1"] = r["mincg_np1_incl_setup"] - (time.perf_counter() - t)
+            # per broken beam: the failing load step of a tension run
+            d = base + "_break"
+            lmp_run(d, {"data": data, "tol": tol, "de": de, "steps": 2000})
+            r["run_time_per_break_np1"], _ = per_break(d)
+        rows.append(r)
+    keys = [k for k in rows[0] if k not in ("size", "discs")]
+    table = ["| discs | " + " | ".join(keys) + " |", "|---" * (len(keys) + 1) + "|"]
+    for r in rows:
+        table.append(f"| {r['discs']} | " + " | ".join(f"{r.get(k, float('nan')):.3g}" for k in keys) + " |")
+    if len(rows) > 1:
+        ns = np.array([r["discs"] for r in rows], float)
+        ts = np.array([r["newton_np1"] for r in rows], float)
+        table.append(f"\nFitted exponent of the Newton time per load step against discs: "
+                     f"{np.polyfit(np.log(ns), np.log(ts), 1)[0]:.2f}")
+    for r in rows:
+        if "fire_np1" in r:
+            table.append(f"{r['discs']} discs: FIRE / Newton = {r['fire_np1'] / r['newton_np1']:.1f}, "
+                         f"minimize cg (positions only) / Newton = {r['mincg_np1'] / r['newton_np1']:.1f}")
+    table.append("Times in seconds, one load step (strain increment 2e-5) relaxed to tol 1e-6; "
+                 "per_break: wall time of the failing step divided by the beams removed in it.")
+    write("scaling", {"rows": rows}, table)
+
+
+def per_break(d):
+    s = np.loadtxt(os.path.join(d, "stress_strain.csv"), delimiter=",", skiprows=1)
+    b = np.loadtxt(os.path.join(d, "breaks.txt"), ndmin=2)
+    log = open(os.path.join(d, "log.lammps")).read()
+    # Loop time of the whole run minus the per-step cost of the unbroken steps is not available
+    # per step from LAMMPS, so use the fix's timing line over the whole run
+    for line in log.splitlines():
+        if line.startswith("Loop time of"):
+            loop = float(line.split()[3])
+    steps = int(s[-1, 0])
+    return loop / max(len(b), 1), steps
 
 
 def timing(d):

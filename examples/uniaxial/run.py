@@ -37,7 +37,7 @@ def run(args):
     var = {"data": data, "seed": args.seed, "sign": 1 if args.mode == "tension" else -1,
            "de": args.de, "steps": args.steps, "tol": args.tol, "method": args.method,
            "compress": args.compression, "out": args.out, "potdir": os.path.join(TOP, "potentials"),
-           "pot": args.pot}
+           "pot": args.pot, "maxiter": args.maxiter}
     cmd = sum((["-var", k, str(v)] for k, v in var.items()), [])
     log = os.path.join(args.out, "log.lammps")
     t0 = time.perf_counter()
@@ -67,10 +67,16 @@ def analyse(args, wall):
            "post_peak_drop": float((peak - sign * syy[-1]) / peak),
            "seed": args.seed, "packing_seed": args.packing_seed, "de": args.de, "tol": args.tol,
            "method": args.method, "compression_in_eq3": args.compression, "ranks": args.np,
-           "pot": args.pot}
+           "pot": args.pot, "maxiter": args.maxiter,
+           "unconverged_relaxations": unconverged(args.out)}
     with open(os.path.join(args.out, "uniaxial.json"), "w") as f:
         json.dump(res, f, indent=1)
     return res, s, ip
+
+
+def unconverged(out):
+    """Relaxations that stopped above the tolerance (warnings in the log)."""
+    return sum("Fix hfrac/relax stopped at residual" in l for l in open(os.path.join(out, "log.lammps")))
 
 
 def plots(args, res, s, ip):
@@ -148,6 +154,8 @@ def main(argv=None):
     ap.add_argument("--method", default="newton")
     ap.add_argument("--compression", default="no", help="compressive strain counts in eq. 3")
     ap.add_argument("--pot", default="huang2013", help="parameter set in potentials/")
+    ap.add_argument("--maxiter", type=int, default=None,
+                    help="Newton iterations per relaxation (default 100; compression 20)")
     ap.add_argument("--np", type=int, default=1)
     ap.add_argument("--no-plots", action="store_true")
     ap.add_argument("--out", default=os.path.join(HERE, "out"))
@@ -156,6 +164,10 @@ def main(argv=None):
         args.de = 2e-5 if args.mode == "tension" else 1e-4
     if args.steps is None:
         args.steps = 400
+    if args.maxiter is None:
+        # after the compressive peak, sliding and crushing blocks need not have a nearby
+        # equilibrium: relaxations that stop early print a warning (see README)
+        args.maxiter = 100 if args.mode == "tension" else 20
     args.out = os.path.abspath(args.out)
     wall = run(args)
     res, s, ip = analyse(args, wall)
