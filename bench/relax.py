@@ -76,11 +76,11 @@ def error(args):
         w = lmp_run(d, {"data": small, "tol": 1e-4, "de": 2e-5, "method": m})
         rows.append(row("method (tol 1e-4)", m, "20x40", w, peak(d), sref))
     table = ["| knob | value | sample | wall time (s) | peak stress error | strain-at-peak error | "
-             "broken-at-peak difference |", "|---|---|---|---|---|---|---|"]
+             "broken-at-peak difference | broken-at-50%-drop difference |", "|---|---|---|---|---|---|---|---|"]
     for r in rows:
         table.append(f"| {r['knob']} | {r['value']} | {r['sample']} | {r['wall_time_s']:.2f} | "
                      f"{r['peak_stress_error']:.2e} | {r['strain_at_peak_error']:.2e} | "
-                     f"{r['broken_at_peak_diff']} |")
+                     f"{r['broken_at_peak_diff']} | {r['broken_total_diff']} |")
     table.append(f"\nReference runs (tol 1e-10): 50x100 with load step 5e-6 took {wall:.1f} s, "
                  f"20x40 with load step 2e-5 took {swall:.1f} s.")
     write("error", {"reference": ref, "reference_small": sref, "rows": rows}, table)
@@ -91,7 +91,8 @@ def row(kind, value, name, wall, got, ref):
     return {"knob": kind, "value": value, "sample": name, "wall_time_s": wall,
             "peak_stress_error": abs(got["peak_stress"] / ref["peak_stress"] - 1),
             "strain_at_peak_error": abs(got["strain_at_peak"] / ref["strain_at_peak"] - 1),
-            "broken_at_peak_diff": got["broken_at_peak"] - ref["broken_at_peak"]}
+            "broken_at_peak_diff": got["broken_at_peak"] - ref["broken_at_peak"],
+            "broken_total_diff": got["broken_total"] - ref["broken_total"]}
 
 
 def plot_error(rows):

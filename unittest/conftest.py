@@ -77,38 +77,28 @@ def lammps_error(text, tmp_path):
     return lines[0]
 
 
-def read_dump_local(path):
-    """Last snapshot of a dump local file as a float array."""
+def last_snapshot(path, item):
+    """Rows of the last 'ITEM: <item>' block of a LAMMPS dump file, as a float array."""
     rows, block = [], None
     with open(path) as f:
         for line in f:
-            if line.startswith("ITEM: ENTRIES"):
-                block = []
-                rows = block
-                continue
             if line.startswith("ITEM:"):
-                block = None
-                continue
-            if block is not None and line.strip():
+                block = [] if line.startswith(f"ITEM: {item}") else None
+                if block is not None:
+                    rows = block
+            elif block is not None and line.strip():
                 block.append([float(v) for v in line.split()])
     return np.array(rows)
 
 
+def read_dump_local(path):
+    """Last snapshot of a dump local file."""
+    return last_snapshot(path, "ENTRIES")
+
+
 def read_dump_atoms(path):
     """Last snapshot of a dump custom file (first column id) sorted by id."""
-    rows, block = [], None
-    with open(path) as f:
-        for line in f:
-            if line.startswith("ITEM: ATOMS"):
-                block = []
-                rows = block
-                continue
-            if line.startswith("ITEM:"):
-                block = None
-                continue
-            if block is not None and line.strip():
-                block.append([float(v) for v in line.split()])
-    a = np.array(rows)
+    a = last_snapshot(path, "ATOMS")
     return a[np.argsort(a[:, 0])]
 
 
