@@ -145,11 +145,21 @@ minimize 0 {ftol} 1000000 10000000
 """
 
 
+def relax_time(d):
+    """Wall time fix hfrac/relax spent in a run (the sum of its timing line)."""
+    import re
+    for line in open(os.path.join(d, "log.lammps")):
+        if line.startswith("fix hfrac/relax:"):
+            return sum(float(v) for v in re.findall(r"([0-9.]+) s", line))
+    raise RuntimeError(f"no timing line in {d}/log.lammps")
+
+
 def per_step(d0, d1, data, var, np_=1):
-    """Wall time of one load-step relaxation: runs of 3 and 1 load steps, difference / 2."""
-    t1 = lmp_run(d0, {"data": data, "steps": 1, **var}, np_)
-    t3 = lmp_run(d1, {"data": data, "steps": 3, **var}, np_)
-    return (t3 - t1) / 2
+    """Relaxation wall time of one load step: runs of 1 and 11 load steps (each with its setup
+    relaxation), difference of the fix's own timing / 10, so that start-up and output do not count."""
+    lmp_run(d0, {"data": data, "steps": 1, **var}, np_)
+    lmp_run(d1, {"data": data, "steps": 11, **var}, np_)
+    return (relax_time(d1) - relax_time(d0)) / 10
 
 
 def scaling(args):
@@ -177,13 +187,8 @@ def scaling(args):
             t = time.perf_counter()
             subprocess.run(["lmp", "-in", inp, "-log", os.path.join(d, "log.lammps"), "-screen",
                             "none"], check=True)
-            r["mincg_np1_incl_setup"] = time.perf_counter() - t
-            # the same input without the minimisation, to subtract the setup
-            open(inp, "w").write(MINCG.format(data=data, pot=os.path.join(TOP, "potentials"),
-                                              de=de, ftol=tol * 0.003).replace("minimize", "#"))
-            t = time.perf_counter()
-            subprocess.run(["lmp", "-in", inp, "-log", "none", "-screen", "none"], check=True)
-            r["mincg_np1"] = r["mincg_np1_incl_setup"] - (time.perf_counter() - t)
+            r["mincg_np1"] = [float(l.split()[3]) for l in open(os.path.join(d, "log.lammps"))
+                              if l.startswith("Loop time of")][-1]
             # per broken beam: the failing load step of a tension run
             d = base + "_break"
             lmp_run(d, {"data": data, "tol": tol, "de": de, "steps": 2000})
@@ -202,22 +207,19 @@ def scaling(args):
         if "fire_np1" in r:
             table.append(f"{r['discs']} discs: FIRE / Newton = {r['fire_np1'] / r['newton_np1']:.1f}, "
                          f"minimize cg (positions only) / Newton = {r['mincg_np1'] / r['newton_np1']:.1f}")
-    table.append("Times in seconds, one load step (strain increment 2e-5) relaxed to tol 1e-6; "
-                 "per_break: wall time of the failing step divided by the beams removed in it.")
+    table.append("Times in seconds on this machine: one load step (strain increment 2e-5) relaxed "
+                 "to tol 1e-6 (fix hfrac/relax's own timing; minimize cg: its loop time, to a "
+                 "2-norm force below tol f_ref, positions only, rotations held); "
+                 "run_time_per_break: relaxation time of a tension run to failure / beams removed.")
     write("scaling", {"rows": rows}, table)
 
 
 def per_break(d):
+    """Relaxation time of a whole tension run to failure divided by the beams removed: an upper
+    bound of the time per break, since it includes the unbroken load steps."""
     s = np.loadtxt(os.path.join(d, "stress_strain.csv"), delimiter=",", skiprows=1)
     b = np.loadtxt(os.path.join(d, "breaks.txt"), ndmin=2)
-    log = open(os.path.join(d, "log.lammps")).read()
-    # Loop time of the whole run minus the per-step cost of the unbroken steps is not available
-    # per step from LAMMPS, so use the fix's timing line over the whole run
-    for line in log.splitlines():
-        if line.startswith("Loop time of"):
-            loop = float(line.split()[3])
-    steps = int(s[-1, 0])
-    return loop / max(len(b), 1), steps
+    return relax_time(d) / max(len(b), 1), int(s[-1, 0])
 
 
 def timing(d):
