@@ -617,7 +617,7 @@ int FixHFRACRelax::relax_newton()
 
   Eigen::VectorXd rhs(3 * nmobile), du(3 * nmobile);
   std::vector<double> res_loc, res_all, duvec(3 * nmobile);
-  double energy = energy_force(0);
+  energy_force(0);
   double resid = residual();
   int it = 0;
   // the matrix is assembled at the first iteration and again only when convergence slows:
@@ -710,12 +710,11 @@ int FixHFRACRelax::relax_newton()
           rotate(i, s * duvec[3 * a + 2]);
         }
       applied = scale;
-      const double e_new = energy_force(0);
+      energy_force(0);
       const double r_new = residual();
       const bool accept = r_new < resid;
       if (accept || tries == NTRY - 1) {
         assemble = (r_new > 0.1 * resid || tries > 0) ? 1 : 0;
-        energy = e_new;
         resid = r_new;
         break;
       }
