@@ -139,7 +139,8 @@ TEST(BeamKernel, TransverseShear)
   const double nx = d0 / d, ny = delta / d;
   const double fs_on_j = -r.f_j[0] * ny + r.f_j[1] * nx;
   EXPECT_NEAR(fs_on_j, fs, 1e-10 * std::fabs(fs));
-  const double fn = C.kn * (d - d0) + (C.ks / 24.0) * ((4 + C.Phi) * 2 * phi * phi + 2 * (2 - C.Phi) * phi * phi);
+  const double fn =
+      C.kn * (d - d0) + (C.ks / 24.0) * ((4 + C.Phi) * 2 * phi * phi + 2 * (2 - C.Phi) * phi * phi);
   EXPECT_NEAR(-(r.f_j[0] * nx + r.f_j[1] * ny), fn, 1e-10 * std::fabs(fn));
 }
 
@@ -172,8 +173,10 @@ TEST(BeamKernel, HashGaussianStatistics)
   // truncation: mean 0.1, sd 0.1 keeps only positive values
   for (int k = 1; k <= 1000; k++) ASSERT_GT(hash_positive_gaussian(5, k, 2 * k, 1, 0.1, 0.1), 0.0);
   // independent of anything but (seed, tags, stream)
-  EXPECT_EQ(hash_positive_gaussian(3, 10, 20, 2, 1.0, 0.1), hash_positive_gaussian(3, 10, 20, 2, 1.0, 0.1));
-  EXPECT_NE(hash_positive_gaussian(3, 10, 20, 2, 1.0, 0.1), hash_positive_gaussian(4, 10, 20, 2, 1.0, 0.1));
+  EXPECT_EQ(hash_positive_gaussian(3, 10, 20, 2, 1.0, 0.1),
+            hash_positive_gaussian(3, 10, 20, 2, 1.0, 0.1));
+  EXPECT_NE(hash_positive_gaussian(3, 10, 20, 2, 1.0, 0.1),
+            hash_positive_gaussian(4, 10, 20, 2, 1.0, 0.1));
 }
 
 TEST(BeamKernel, HessianMatchesForceDifferences)
@@ -183,13 +186,21 @@ TEST(BeamKernel, HessianMatchesForceDifferences)
   for (int trial = 0; trial < 100; trial++) {
     const double d0 = 1.0 + 0.3 * u(rng), a0 = 3.0 * u(rng);
     const BeamConstants c{1.0 + 0.3 * u(rng), 0.2 + 0.1 * u(rng), 1.0 + u(rng)};
-    double q[6] = {0.02 * u(rng), 0.02 * u(rng), 0.05 * u(rng),
-                   d0 * std::cos(a0) + 0.02 * u(rng), d0 * std::sin(a0) + 0.02 * u(rng), 0.05 * u(rng)};
+    double q[6] = {0.02 * u(rng),
+                   0.02 * u(rng),
+                   0.05 * u(rng),
+                   d0 * std::cos(a0) + 0.02 * u(rng),
+                   d0 * std::sin(a0) + 0.02 * u(rng),
+                   0.05 * u(rng)};
     auto grad = [&](const double *v, double *g) {
       BeamResult r;
       beam_kernel(v[3] - v[0], v[4] - v[1], d0, a0, v[2], v[5], c, r);
-      g[0] = r.f_j[0]; g[1] = r.f_j[1]; g[2] = -r.t_i;    // dU/dq = -force
-      g[3] = -r.f_j[0]; g[4] = -r.f_j[1]; g[5] = -r.t_j;
+      g[0] = r.f_j[0];
+      g[1] = r.f_j[1];
+      g[2] = -r.t_i;    // dU/dq = -force
+      g[3] = -r.f_j[0];
+      g[4] = -r.f_j[1];
+      g[5] = -r.t_j;
     };
     double H[36];
     beam_hessian(q[3] - q[0], q[4] - q[1], d0, a0, q[2], q[5], c, H);
