@@ -26,8 +26,17 @@ OUT = os.path.join(HERE, "out")            # the runs (ignored by git)
 RESULTS = os.path.join(HERE, "results")    # the tables and figures (kept)
 
 
+REUSE = False    # --reuse: keep runs whose log is complete
+
+
+def complete(log):
+    return REUSE and os.path.exists(log) and "Total wall time" in open(log).read()
+
+
 def lmp_run(workdir, variables, np_=1, extra=None):
     os.makedirs(workdir, exist_ok=True)
+    if complete(os.path.join(workdir, "log.lammps")):
+        return float("nan")
     cmd = ["lmp", "-in", INPUT, "-log", os.path.join(workdir, "log.lammps"), "-screen", "none"]
     for k, v in {"potdir": os.path.join(TOP, "potentials"), "out": workdir, **variables}.items():
         cmd += ["-var", k, str(v)]
@@ -175,24 +184,24 @@ def scaling(args):
         for np_ in (1, 2):
             r[f"newton_np{np_}"] = per_step(base + f"_n{np_}a", base + f"_n{np_}b", data,
                                             {"tol": tol, "de": de, "break": "no"}, np_)
-        if name != "1e5":
-            r["fire_np1"] = per_step(base + "_fa", base + "_fb", data,
-                                     {"tol": tol, "de": de, "method": "fire"})
+        if name != "1e5" or args.mincg1e5:
+            if name != "1e5":
+                r["fire_np1"] = per_step(base + "_fa", base + "_fb", data,
+                                         {"tol": tol, "de": de, "method": "fire"})
             # LAMMPS minimize cg on positions only, to a 2-norm force below tol * f_ref
             d = base + "_mincg"
             os.makedirs(d, exist_ok=True)
             inp = os.path.join(d, "in.mincg")
             open(inp, "w").write(MINCG.format(data=data, pot=os.path.join(TOP, "potentials"),
                                               de=de, ftol=tol * 0.003))
-            t = time.perf_counter()
-            subprocess.run(["lmp", "-in", inp, "-log", os.path.join(d, "log.lammps"), "-screen",
-                            "none"], check=True)
+            if not complete(os.path.join(d, "log.lammps")):
+                subprocess.run(["lmp", "-in", inp, "-log", os.path.join(d, "log.lammps"),
+                                "-screen", "none"], check=True)
             r["mincg_np1"] = [float(l.split()[3]) for l in open(os.path.join(d, "log.lammps"))
                               if l.startswith("Loop time of")][-1]
-            # per broken beam: the failing load step of a tension run
-            d = base + "_break"
-            lmp_run(d, {"data": data, "tol": tol, "de": de, "steps": 2000})
-            r["run_time_per_break_np1"], _ = per_break(d)
+        # per removed beam: a tension run stopped after the first NBREAK removals; the load
+        # steps' own relaxations are subtracted
+        r["per_break_np1"] = per_break(base + "_break", data, tol, de, r["newton_np1"])
         rows.append(r)
     keys = [k for k in rows[0] if k not in ("size", "discs")]
     table = ["| discs | " + " | ".join(keys) + " |", "|---" * (len(keys) + 1) + "|"]
@@ -207,19 +216,39 @@ def scaling(args):
         if "fire_np1" in r:
             table.append(f"{r['discs']} discs: FIRE / Newton = {r['fire_np1'] / r['newton_np1']:.1f}, "
                          f"minimize cg (positions only) / Newton = {r['mincg_np1'] / r['newton_np1']:.1f}")
+    for r in rows:
+        if "mincg_np1" in r:
+            table.append(f"{r['discs']} discs: minimize cg (one load step, positions only) / "
+                         f"Newton per removed beam = {r['mincg_np1'] / r['per_break_np1']:.1f}")
     table.append("Times in seconds on this machine: one load step (strain increment 2e-5) relaxed "
                  "to tol 1e-6 (fix hfrac/relax's own timing; minimize cg: its loop time, to a "
-                 "2-norm force below tol f_ref, positions only, rotations held); "
-                 "run_time_per_break: relaxation time of a tension run to failure / beams removed.")
+                 "2-norm force below tol f_ref, positions only, rotations held); per_break: "
+                 f"relaxation time per removed beam over the first {NBREAK} removals of a tension "
+                 "run, the load steps' relaxations subtracted.")
     write("scaling", {"rows": rows}, table)
 
 
-def per_break(d):
-    """Relaxation time of a whole tension run to failure divided by the beams removed: an upper
-    bound of the time per break, since it includes the unbroken load steps."""
+NBREAK = 20
+
+
+def per_break(d, data, tol, de, per_step_time):
+    """Relaxation time per removed beam over the first NBREAK removals of a tension run."""
+    os.makedirs(d, exist_ok=True)
+    text = open(INPUT).read()
+    text = text.replace("fix      qs mobile hfrac/relax", "fix      qs mobile hfrac/relax", 1)
+    marker = "log ${out}/breaks.txt\n"
+    text = text.replace(marker, f"maxbreak {NBREAK} " + marker + "variable nbroken equal f_qs\n"
+                        f"fix stopbreaks all halt 1 v_nbroken >= {NBREAK} error continue\n", 1)
+    inp = os.path.join(d, "in.break")
+    open(inp, "w").write(text)
+    cmd = ["lmp", "-in", inp, "-log", os.path.join(d, "log.lammps"), "-screen", "none"]
+    for k, v in {"potdir": os.path.join(TOP, "potentials"), "out": d, "data": data, "tol": tol,
+                 "de": de, "steps": 2000}.items():
+        cmd += ["-var", k, str(v)]
+    subprocess.run(cmd, check=True)
     s = np.loadtxt(os.path.join(d, "stress_strain.csv"), delimiter=",", skiprows=1)
-    b = np.loadtxt(os.path.join(d, "breaks.txt"), ndmin=2)
-    return relax_time(d) / max(len(b), 1), int(s[-1, 0])
+    nb = int(s[-1, 4])
+    return (relax_time(d) - int(s[-1, 0]) * per_step_time) / max(nb, 1)
 
 
 def timing(d):
@@ -242,6 +271,9 @@ if __name__ == "__main__":
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("what", choices=("error", "scaling"))
     ap.add_argument("--sizes", nargs="+", default=["1e3", "1e4"])
+    ap.add_argument("--mincg1e5", action="store_true", help="also time minimize cg at 1e5 discs")
+    ap.add_argument("--reuse", action="store_true", help="reuse complete runs in bench/out")
     a = ap.parse_args()
+    REUSE = a.reuse
     os.makedirs(OUT, exist_ok=True)
     {"error": error, "scaling": scaling}[a.what](a)
