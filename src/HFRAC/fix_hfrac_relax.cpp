@@ -372,8 +372,9 @@ void FixHFRACRelax::setup(int vflag)
   double **x = atom->x;
   for (int i = 0; i < atom->nlocal; i++)
     for (int m = 0; m < atom->num_bond[i]; m++) {
-      const int j = atom->map(atom->bond_atom[i][m]);
+      int j = atom->map(atom->bond_atom[i][m]);
       if (j < 0 || atom->bond_type[i][m] <= 0) continue;
+      j = domain->closest_image(i, j);
       lsum += std::sqrt((x[j][0] - x[i][0]) * (x[j][0] - x[i][0]) +
                         (x[j][1] - x[i][1]) * (x[j][1] - x[i][1]));
       nb += 1.0;
@@ -722,6 +723,11 @@ int FixHFRACRelax::relax_newton()
     }
   }
   last_residual = resid;
+  // the counters live on rank 0; every rank reports them (compute_vector)
+  int stats[2] = {step_linear, step_factor};
+  MPI_Bcast(stats, 2, MPI_INT, 0, world);
+  step_linear = stats[0];
+  step_factor = stats[1];
   return it;
 }
 
@@ -735,7 +741,8 @@ int FixHFRACRelax::relax_fire()
   static constexpr int NMIN = 5;
   double **v = atom->v, **om = atom->omega;
   const double l = lscale;
-  for (int i = 0; i < atom->nlocal; i++) v[i][0] = v[i][1] = om[i][2] = 0.0;
+  for (int i = 0; i < atom->nlocal; i++)
+    if (atom->mask[i] & groupbit) v[i][0] = v[i][1] = om[i][2] = 0.0;
   double dt = 0.1 * dtmax, alpha = ALPHA0;
   int npos = 0, it = 0;
   energy_force(0);
@@ -770,7 +777,8 @@ int FixHFRACRelax::relax_fire()
       npos = 0;
       dt *= FDEC;
       alpha = ALPHA0;
-      for (int i = 0; i < atom->nlocal; i++) v[i][0] = v[i][1] = om[i][2] = 0.0;
+      for (int i = 0; i < atom->nlocal; i++)
+        if (atom->mask[i] & groupbit) v[i][0] = v[i][1] = om[i][2] = 0.0;
     }
     // semi-implicit Euler step
     for (int i = 0; i < atom->nlocal; i++)
@@ -826,10 +834,13 @@ int FixHFRACRelax::relax_cg()
         rotate(i, a * atom->omega[i][2]);
       }
   };
-  // per-atom previous force for Polak-Ribiere, kept in the z components (unused in 2d)
+  // previous forces for Polak-Ribiere, by atom ID (atoms may migrate between evaluations, and
+  // fix enforce2d clears the z components of v and the x, y ones of omega)
+  std::vector<double> fold(3 * (atom->map_tag_max + 1), 0.0);
   energy_force(0);
   double resid = residual();
   for (int i = 0; i < atom->nlocal; i++) {
+    if (!(atom->mask[i] & groupbit)) continue;
     atom->v[i][0] = atom->f[i][0];
     atom->v[i][1] = atom->f[i][1];
     atom->omega[i][2] = atom->torque[i][2] / (l * l);
@@ -839,15 +850,17 @@ int FixHFRACRelax::relax_cg()
   const int nrestart = 50;
   int it = 0;
   for (; it < maxiter && resid > tol; it++) {
-    // store the old force in v[2], omega[0] (free in 2d)
     for (int i = 0; i < atom->nlocal; i++) {
-      atom->v[i][2] = atom->f[i][0];
-      atom->omega[i][0] = atom->f[i][1];
-      atom->omega[i][1] = atom->torque[i][2];
+      if (!(atom->mask[i] & groupbit)) continue;
+      double *o = &fold[3 * atom->tag[i]];
+      o[0] = atom->f[i][0];
+      o[1] = atom->f[i][1];
+      o[2] = atom->torque[i][2];
     }
     const double d0 = -fh();    // directional derivative of the energy at 0
     if (d0 >= 0.0) {            // not a descent direction: restart along the force
       for (int i = 0; i < atom->nlocal; i++) {
+        if (!(atom->mask[i] & groupbit)) continue;
         atom->v[i][0] = atom->f[i][0];
         atom->v[i][1] = atom->f[i][1];
         atom->omega[i][2] = atom->torque[i][2] / (l * l);
@@ -866,15 +879,17 @@ int FixHFRACRelax::relax_cg()
     // Polak-Ribiere
     double loc = 0.0;
     for (int i = 0; i < atom->nlocal; i++)
-      if (atom->mask[i] & groupbit)
-        loc += atom->f[i][0] * (atom->f[i][0] - atom->v[i][2]) +
-            atom->f[i][1] * (atom->f[i][1] - atom->omega[i][0]) +
-            atom->torque[i][2] * (atom->torque[i][2] - atom->omega[i][1]) / (l * l);
+      if (atom->mask[i] & groupbit) {
+        const double *o = &fold[3 * atom->tag[i]];
+        loc += atom->f[i][0] * (atom->f[i][0] - o[0]) + atom->f[i][1] * (atom->f[i][1] - o[1]) +
+            atom->torque[i][2] * (atom->torque[i][2] - o[2]) / (l * l);
+      }
     const double gg_new = ff();
     double beta = std::max(0.0, sum(loc) / gg);
     if ((it + 1) % nrestart == 0) beta = 0.0;
     gg = gg_new;
     for (int i = 0; i < atom->nlocal; i++) {
+      if (!(atom->mask[i] & groupbit)) continue;
       atom->v[i][0] = atom->f[i][0] + beta * atom->v[i][0];
       atom->v[i][1] = atom->f[i][1] + beta * atom->v[i][1];
       atom->omega[i][2] = atom->torque[i][2] / (l * l) + beta * atom->omega[i][2];
@@ -925,7 +940,7 @@ bool FixHFRACRelax::break_worst()
     if (bondlist[n][2] <= 0) continue;
     if (!((tag[a] == tlo && tag[b] == thi) || (tag[a] == thi && tag[b] == tlo))) continue;
     beam->evaluate(n, res, lo, hi);
-    if (!force->newton_bond && lo >= atom->nlocal) break;
+    if (!force->newton_bond && lo >= atom->nlocal) continue;    // the other copy has it
     info[0] = 0.5 * (atom->x[a][0] + atom->x[b][0]);
     info[1] = 0.5 * (atom->x[a][1] + atom->x[b][1]);
     info[2] = res.strain;
