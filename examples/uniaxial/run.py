@@ -176,7 +176,7 @@ def main(argv=None):
     p = PAPER[args.mode]
     print(f"{args.mode}: E = {res['E']:.4g} (paper {p['E']}), nu = {res['nu']:.4g} (paper {p['nu']}), "
           f"peak stress = {res['peak_stress']:.4g} (paper {p['peak_stress']}), strain at peak = "
-          f"{100 * res['strain_at_peak']:.4g} % (paper {100 * p['strain_at_peak']} %), broken at peak = "
+          f"{100 * res['strain_at_peak']:.4g} % (paper {100 * p['strain_at_peak']:.4g} %), broken at peak = "
           f"{res['broken_at_peak']}, total broken = {res['broken_total']}, wall time = {wall:.1f} s")
     print(f"output in {args.out}")
     return res
