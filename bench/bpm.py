@@ -23,18 +23,9 @@ import numpy as np
 HERE = os.path.dirname(os.path.abspath(__file__))
 TOP = os.path.dirname(HERE)
 sys.path.insert(0, HERE)
-from relax import OUT, RESULTS, sample, write  # noqa: E402
+from relax import OUT, SETUP_2D, sample, write  # noqa: E402
 
-BPM = """
-dimension 2
-units lj
-atom_style bpm/sphere
-boundary s s p
-comm_modify vel yes cutoff 4.5
-newton on off
-special_bonds lj 0 1 1 coul 1 1 1
-neighbor 0.3 bin
-read_data {data}
+BPM = SETUP_2D + """read_data {data}
 bond_style bpm/rotational break yes
 pair_style hfrac/contact
 pair_coeff * * 1.0

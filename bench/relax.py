@@ -33,7 +33,7 @@ def complete(log):
     return REUSE and os.path.exists(log) and "Total wall time" in open(log).read()
 
 
-def lmp_run(workdir, variables, np_=1, extra=None):
+def lmp_run(workdir, variables, np_=1):
     os.makedirs(workdir, exist_ok=True)
     if complete(os.path.join(workdir, "log.lammps")):
         return float("nan")
@@ -122,7 +122,8 @@ def plot_error(rows):
     fig.savefig(os.path.join(RESULTS, "error_vs_time.png"), dpi=120)
 
 
-MINCG = """
+# the 2d disc-network settings of examples/uniaxial/in.uniaxial, for the baseline inputs
+SETUP_2D = """
 dimension 2
 units lj
 atom_style bpm/sphere
@@ -131,7 +132,9 @@ comm_modify vel yes cutoff 4.5
 newton on off
 special_bonds lj 0 1 1 coul 1 1 1
 neighbor 0.3 bin
-neigh_modify every 1 delay 0 check yes
+"""
+
+MINCG = SETUP_2D + """neigh_modify every 1 delay 0 check yes
 bond_style hfrac/beam
 pair_style hfrac/contact
 read_data {data}
@@ -235,7 +238,6 @@ def per_break(d, data, tol, de, per_step_time):
     """Relaxation time per removed beam over the first NBREAK removals of a tension run."""
     os.makedirs(d, exist_ok=True)
     text = open(INPUT).read()
-    text = text.replace("fix      qs mobile hfrac/relax", "fix      qs mobile hfrac/relax", 1)
     marker = "log ${out}/breaks.txt\n"
     text = text.replace(marker, f"maxbreak {NBREAK} " + marker + "variable nbroken equal f_qs\n"
                         f"fix stopbreaks all halt 1 v_nbroken >= {NBREAK} error continue\n", 1)
@@ -249,13 +251,6 @@ def per_break(d, data, tol, de, per_step_time):
     s = np.loadtxt(os.path.join(d, "stress_strain.csv"), delimiter=",", skiprows=1)
     nb = int(s[-1, 4])
     return (relax_time(d) - int(s[-1, 0]) * per_step_time) / max(nb, 1)
-
-
-def timing(d):
-    for line in open(os.path.join(d, "log.lammps")):
-        if line.startswith("fix hfrac/relax:"):
-            return line.split(";")[1].strip()
-    return ""
 
 
 def write(name, obj, table):

@@ -219,47 +219,37 @@ def two_discs(tmp, lmps, d, bonded, r=0.5, kc=2.0):
     return lmp
 
 
+def force_on_disc2(lmp, x2):
+    """Place disc 2 at x = x2, recompute, and return the x force on it."""
+    ids = lmp.numpy.extract_atom("id")
+    lmp.numpy.extract_atom("x")[ids == 2, 0] = x2
+    lmp.command("run 0 post no")
+    return lmp.numpy.extract_atom("f")[lmp.numpy.extract_atom("id") == 2, 0][0]
+
+
 def test_contact_repels_unbonded_only(tmp, lmps):
     kc = 2.0
     # never bonded, reference distance 1.2 > r_i + r_j = 1.0: contact at 1.0
     lmp = two_discs(tmp, lmps, 1.2, bonded=False, kc=kc)
     lmp.command("run 0 post no")
-    x = lmp.numpy.extract_atom("x")
-    ids = lmp.numpy.extract_atom("id")
-    x[ids == 2, 0] = 0.9
-    lmp.command("run 0 post no")
-    f = lmp.numpy.extract_atom("f")
     # linear beyond the stiffness onset w = 1e-3 d_c: force k_c (delta - w/2)
     w = 1e-3 * 1.0
-    assert f[ids == 2, 0][0] == pytest.approx(kc * (0.1 - w / 2), rel=1e-12)
+    assert force_on_disc2(lmp, 0.9) == pytest.approx(kc * (0.1 - w / 2), rel=1e-12)
     assert lmp.get_thermo("epair") == pytest.approx(kc * ((0.1 - w / 2) ** 2 / 2 + w * w / 24),
                                                     rel=1e-12)
     # reference distance 0.8 < 1.0 (overlapping packing): stress-free at 0.8, contact below it
     lmp = two_discs(tmp, lmps, 0.8, bonded=False, kc=kc)
     lmp.command("run 0 post no")
     assert lmp.get_thermo("pe") == 0.0
-    x = lmp.numpy.extract_atom("x")
-    ids = lmp.numpy.extract_atom("id")
-    x[ids == 2, 0] = 0.75
-    lmp.command("run 0 post no")
     w = 1e-3 * 0.8
-    assert lmp.numpy.extract_atom("f")[ids == 2, 0][0] == pytest.approx(kc * (0.05 - w / 2),
-                                                                        rel=1e-12)
+    assert force_on_disc2(lmp, 0.75) == pytest.approx(kc * (0.05 - w / 2), rel=1e-12)
     # inside the onset the force is k_c delta^2 / (2 w): continuous force and stiffness
-    x = lmp.numpy.extract_atom("x")
-    ids = lmp.numpy.extract_atom("id")
-    x[ids == 2, 0] = 0.8 - 0.5 * w
-    lmp.command("run 0 post no")
-    assert lmp.numpy.extract_atom("f")[ids == 2, 0][0] == pytest.approx(kc * w / 8, rel=1e-9)
+    assert force_on_disc2(lmp, 0.8 - 0.5 * w) == pytest.approx(kc * w / 8, rel=1e-9)
     # bonded and compressed: only the beam acts
     lmp = two_discs(tmp, lmps, 1.0, bonded=True, kc=kc)
     lmp.command("run 0 post no")
-    x = lmp.numpy.extract_atom("x")
-    ids = lmp.numpy.extract_atom("id")
-    x[ids == 2, 0] = 0.9
-    lmp.command("run 0 post no")
+    kn = force_on_disc2(lmp, 0.9) / 0.1
     assert lmp.get_thermo("epair") == 0.0
-    kn = lmp.numpy.extract_atom("f")[ids == 2, 0][0] / 0.1
     assert 0.5 < kn < 1.5    # k_n ~ N(1, 0.1), not k_n + k_c
 
 

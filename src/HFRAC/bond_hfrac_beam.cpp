@@ -77,7 +77,7 @@ void BondHFRACBeam::beam_input(int i1, int i2, int type, BeamInput &in, int &lo,
   double **quat = atom->quat;
 
   double dx0, dy0;
-  reference_delta(lmp, ref, lo, hi, dx0, dy0);
+  reference_delta(ref, lo, hi, dx0, dy0);
   in.alpha0 = std::atan2(dy0, dx0);
   in.d0 = d0_radii ? atom->radius[lo] + atom->radius[hi] : std::sqrt(dx0 * dx0 + dy0 * dy0);
   in.rx = x[hi][0] - x[lo][0];

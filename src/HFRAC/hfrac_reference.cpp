@@ -46,7 +46,7 @@ void HFRAC_NS::capture_reference(LAMMPS *lmp, int index)
   }
 }
 
-void HFRAC_NS::reference_delta(LAMMPS *, double **ref, int i, int j, double &dx, double &dy)
+void HFRAC_NS::reference_delta(double **ref, int i, int j, double &dx, double &dy)
 {
   dx = ref[j][REF_X] - ref[i][REF_X];
   dy = ref[j][REF_Y] - ref[i][REF_Y];

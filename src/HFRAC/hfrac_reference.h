@@ -29,7 +29,7 @@ namespace HFRAC_NS {
 
   // reference vector from local atom i to local atom j, as the minimum image in the
   // reference box of atom i
-  void reference_delta(LAMMPS *lmp, double **ref, int i, int j, double &dx, double &dy);
+  void reference_delta(double **ref, int i, int j, double &dx, double &dy);
 
 }    // namespace HFRAC_NS
 }    // namespace LAMMPS_NS

@@ -52,7 +52,7 @@ double PairHFRACContact::contact_distance(int i, int j) const
     double **ref = atom->darray[ref_index];
     if (ref[i][REF_SET] != 0.0 && ref[j][REF_SET] != 0.0) {
       double dx, dy;
-      reference_delta(lmp, ref, i, j, dx, dy);
+      reference_delta(ref, i, j, dx, dy);
       dc = std::min(dc, std::sqrt(dx * dx + dy * dy));
     }
   }
