@@ -986,6 +986,8 @@ bool FixHFRACRelax::break_worst()
   remove_bond(tlo, thi);
   nbroken++;
   step_breaks++;
+  for (auto &ifix : modify->get_fix_list())
+    if (auto *obs = dynamic_cast<HFRACBreakObserver *>(ifix)) obs->bond_broken(tlo, thi);
   if (logfp) {
     fmt::print(logfp, "{} {} {} {:.10g} {:.8g} {:.8g} {:.8g} {:.8g} {}\n", update->ntimestep, tlo,
                thi, tall, iall[0], iall[1], iall[2], iall[3], nbroken);

@@ -19,6 +19,14 @@ FixStyle(hfrac/relax,FixHFRACRelax);
 
 namespace LAMMPS_NS {
 
+// A fix that must hear of every beam fix hfrac/relax removes derives from this as well:
+// bond_broken() is called on every rank, in break order, right after the removal.
+class HFRACBreakObserver {
+ public:
+  virtual ~HFRACBreakObserver() noexcept(false) = default;
+  virtual void bond_broken(tagint lo, tagint hi) = 0;
+};
+
 class FixHFRACRelax : public Fix {
  public:
   FixHFRACRelax(class LAMMPS *, int, char **);

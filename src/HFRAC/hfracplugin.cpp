@@ -6,6 +6,7 @@
 #include "version.h"
 
 #include "bond_hfrac_beam.h"
+#include "fix_hfrac_flow.h"
 #include "fix_hfrac_relax.h"
 #include "pair_hfrac_contact.h"
 
@@ -19,6 +20,11 @@ static Bond *beam_creator(LAMMPS *lmp)
 static Pair *contact_creator(LAMMPS *lmp)
 {
   return new PairHFRACContact(lmp);
+}
+
+static Fix *flow_creator(LAMMPS *lmp, int argc, char **argv)
+{
+  return new FixHFRACFlow(lmp, argc, argv);
 }
 
 static Fix *relax_creator(LAMMPS *lmp, int argc, char **argv)
@@ -50,5 +56,10 @@ extern "C" void lammpsplugin_init(void *lmp, void *handle, void *regfunc)
   plugin.name = "hfrac/relax";
   plugin.info = "HFRAC quasi-static relaxation and one-beam-at-a-time breaking";
   plugin.creator.v2 = (lammpsplugin_factory2 *) &relax_creator;
+  (*register_plugin)(&plugin, lmp);
+
+  plugin.name = "hfrac/flow";
+  plugin.info = "HFRAC flow on the conjugate lattice, solved with hypre";
+  plugin.creator.v2 = (lammpsplugin_factory2 *) &flow_creator;
   (*register_plugin)(&plugin, lmp);
 }

@@ -1,0 +1,1129 @@
+/* ----------------------------------------------------------------------
+   HFRAC: flow on the conjugate lattice (paper section 2.2, eqs. 8-12).
+
+   Lattice. A pore per triangle of the bond network (read from a file, or found as the
+   faces among the 3-cycles of the bonds), a throat across each bond edge. All geometry is
+   taken from the reference (stress-free) positions: control volume = triangle area, the
+   pore node is the circumcentre, so the node distance across an edge is along the edge
+   normal and the two-point flux is exact for linear pressure on a Delaunay lattice
+   (floored at 0.05 edge lengths for nearly cocircular pairs). Matrix conductance of a
+   throat: lambda * w / l (w = bond length, l = node distance). A broken bond adds the
+   cubic law (lambda / kmatrix) * b^3 / (12 l), b = max(d - d0, 0) + bres from the present
+   positions of its two discs.
+
+   Time stepping. Backward Euler on
+     n A_i (p_i - p_i^0) / dt + (V_i - V_i^0) / dt = sum_j T_ij (p_j - p_i) + Q_i
+   with V_i = fstore * (fracture volume b * l of the broken throats of pore i, halved between
+   two pores) the optional fracture storage, evaluated at the geometry of the solve, so
+   that injected - outflow = matrix storage + fracture storage holds to the solver residual.
+   The system is scaled symmetrically to unit diagonal (contrasts of 1e10 and more between
+   fracture and matrix throats otherwise stop the Krylov method at wrong matrix pressures)
+   and solved by hypre (PCG or GMRES with BoomerAMG).
+
+   Parallel layout. Each rank owns the pores whose lowest-tag disc it owns at the start of
+   a run, numbered as one contiguous range of hypre rows. Shortcut (documented): the lattice
+   geometry, the pressures and the apertures of broken throats are replicated on every rank
+   (O(pores) memory and an allgather per solve); assembly and solve are distributed.
+
+   Force. On each disc -grad(p) pi r^2 (eq. 10), the gradient a least-squares plane through
+   the pressures of its pores (at their centroids) and of the boundary nodes on its edges,
+   constant during a relaxation.
+------------------------------------------------------------------------- */
+
+#include "fix_hfrac_flow.h"
+
+#include "atom.h"
+#include "bond_hfrac_beam.h"
+#include "comm.h"
+#include "domain.h"
+#include "error.h"
+#include "force.h"
+#include "hfrac_linear.h"
+#include "hfrac_reference.h"
+#include "math_const.h"
+#include "memory.h"
+#include "modify.h"
+#include "region.h"
+#include "update.h"
+
+#include <Eigen/Dense>
+#include <Eigen/SparseCholesky>
+#include <Eigen/SparseCore>
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+#include <tuple>
+
+using namespace LAMMPS_NS;
+using namespace FixConst;
+using namespace HFRAC_NS;
+using MathConst::MY_PI;
+
+#ifndef HFRAC_HAVE_HYPRE
+bool HFRAC_NS::have_linear_solver()
+{
+  return false;
+}
+LinearSolver *HFRAC_NS::make_linear_solver(MPI_Comm, int, int, int, double, int)
+{
+  return nullptr;
+}
+#endif
+
+static constexpr int NOFLOW = -1;
+static constexpr int FIXED = -2;    // FIXED - k: fixed-pressure boundary k
+static constexpr double LEN_FLOOR = 0.05;
+static constexpr int NVECTOR = 13;
+static constexpr int VERIFY_MAX = 4000;    // largest system the verify keyword solves densely
+
+/* ---------------------------------------------------------------------- */
+
+FixHFRACFlow::FixHFRACFlow(LAMMPS *_lmp, int narg, char **arg) :
+    Fix(_lmp, narg, arg), built(false), npores(0), nnodes(0), nthroats(0), time(0.0),
+    time_start(0.0), verify_err(0.0), verify_cond(0.0),
+    have_vf(false), tot{0, 0, 0, 0}, tot_start{0, 0, 0, 0}, step_error(0.0), last_relres(0.0),
+    last_iter(0), nsetup(0), changed_since_setup(0), setup_iter(0), nsolve(0), step_open(false),
+    dt_setup(0.0), ilower(0), iupper(-1), nmax_atom(0), peratom(nullptr)
+{
+  lambda = 1.0;
+  porosity = 0.1;
+  kmatrix = 1e-6;
+  bres = 1e-4;
+  fstore = 0.0;
+  p_init = 0.0;
+  tol = 1e-10;
+  maxiter = 500;
+  method = LinearSolver::PCG;
+  resolve = 0;
+  reuse = 20;
+  forceflag = 1;
+  verify = 0;
+  dump_every = 0;
+
+  int iarg = 3;
+  auto need = [&](const char *kw, int n) {
+    if (iarg + n + 1 > narg)
+      utils::missing_cmd_args(FLERR, fmt::format("fix hfrac/flow {}", kw), error);
+  };
+  auto positive = [&](const char *kw) {
+    double v = utils::numeric(FLERR, arg[iarg + 1], false, lmp);
+    if (!(v > 0.0)) error->all(FLERR, iarg + 1, "Fix hfrac/flow {} must be > 0, not {}", kw, v);
+    return v;
+  };
+  while (iarg < narg) {
+    const char *kw = arg[iarg];
+    if (strcmp(kw, "lambda") == 0) {
+      need(kw, 1);
+      lambda = positive(kw);
+    } else if (strcmp(kw, "porosity") == 0) {
+      need(kw, 1);
+      porosity = positive(kw);
+    } else if (strcmp(kw, "kmatrix") == 0) {
+      need(kw, 1);
+      kmatrix = positive(kw);
+    } else if (strcmp(kw, "aperture") == 0) {
+      need(kw, 1);
+      bres = utils::numeric(FLERR, arg[iarg + 1], false, lmp);
+      if (bres < 0.0) error->all(FLERR, iarg + 1, "Fix hfrac/flow aperture must be >= 0");
+    } else if (strcmp(kw, "fstore") == 0) {
+      need(kw, 1);
+      fstore = utils::numeric(FLERR, arg[iarg + 1], false, lmp);
+      if (fstore < 0.0) error->all(FLERR, iarg + 1, "Fix hfrac/flow fstore must be >= 0");
+    } else if (strcmp(kw, "p0") == 0) {
+      need(kw, 1);
+      p_init = utils::numeric(FLERR, arg[iarg + 1], false, lmp);
+    } else if (strcmp(kw, "tol") == 0) {
+      need(kw, 1);
+      tol = positive(kw);
+      if (tol >= 1.0) error->all(FLERR, iarg + 1, "Fix hfrac/flow tol must be < 1");
+    } else if (strcmp(kw, "maxiter") == 0) {
+      need(kw, 1);
+      maxiter = utils::inumeric(FLERR, arg[iarg + 1], false, lmp);
+      if (maxiter < 1) error->all(FLERR, iarg + 1, "Fix hfrac/flow maxiter must be >= 1");
+    } else if (strcmp(kw, "solver") == 0) {
+      need(kw, 1);
+      if (strcmp(arg[iarg + 1], "pcg") == 0)
+        method = LinearSolver::PCG;
+      else if (strcmp(arg[iarg + 1], "gmres") == 0)
+        method = LinearSolver::GMRES;
+      else
+        error->all(FLERR, iarg + 1, "Unknown fix hfrac/flow solver {}: use pcg or gmres",
+                   arg[iarg + 1]);
+    } else if (strcmp(kw, "resolve") == 0) {
+      need(kw, 1);
+      resolve = utils::logical(FLERR, arg[iarg + 1], false, lmp);
+    } else if (strcmp(kw, "reuse") == 0) {
+      need(kw, 1);
+      reuse = utils::inumeric(FLERR, arg[iarg + 1], false, lmp);
+      if (reuse < 0) error->all(FLERR, iarg + 1, "Fix hfrac/flow reuse must be >= 0");
+    } else if (strcmp(kw, "force") == 0) {
+      need(kw, 1);
+      forceflag = utils::logical(FLERR, arg[iarg + 1], false, lmp);
+    } else if (strcmp(kw, "verify") == 0) {
+      need(kw, 1);
+      verify = utils::logical(FLERR, arg[iarg + 1], false, lmp);
+    } else if (strcmp(kw, "pores") == 0) {
+      need(kw, 1);
+      pores_file = arg[iarg + 1];
+    } else if (strcmp(kw, "dump") == 0) {
+      need(kw, 2);
+      dump_every = utils::inumeric(FLERR, arg[iarg + 1], false, lmp);
+      if (dump_every < 1) error->all(FLERR, iarg + 1, "Fix hfrac/flow dump interval must be >= 1");
+      dump_prefix = arg[iarg + 2];
+      iarg += 1;
+    } else if (strcmp(kw, "boundary") == 0) {
+      need(kw, 3);
+      Boundary b;
+      b.region = arg[iarg + 1];
+      if (strcmp(arg[iarg + 2], "pressure") == 0)
+        b.fixed = true;
+      else if (strcmp(arg[iarg + 2], "rate") == 0)
+        b.fixed = false;
+      else
+        error->all(FLERR, iarg + 2, "Fix hfrac/flow boundary needs pressure or rate, not {}",
+                   arg[iarg + 2]);
+      b.value = utils::numeric(FLERR, arg[iarg + 3], false, lmp);
+      b.node = -1;
+      b.flow = 0.0;
+      b.pressure = b.fixed ? b.value : p_init;
+      bnds.push_back(b);
+      iarg += 2;
+    } else if (strcmp(kw, "source") == 0) {
+      need(kw, 3);
+      Source s;
+      s.x = utils::numeric(FLERR, arg[iarg + 1], false, lmp);
+      s.y = utils::numeric(FLERR, arg[iarg + 2], false, lmp);
+      s.rate = utils::numeric(FLERR, arg[iarg + 3], false, lmp);
+      s.node = -1;
+      sources.push_back(s);
+      iarg += 2;
+    } else
+      error->all(FLERR, iarg, "Unknown fix hfrac/flow keyword {}", kw);
+    iarg += 2;
+  }
+  for (auto &b : bnds)
+    if (!b.fixed) b.pressure = p_init;
+
+  vector_flag = 1;
+  size_vector = NVECTOR + 2 * bnds.size();
+  global_freq = 1;
+  extvector = 0;
+  peratom_flag = 1;
+  size_peratom_cols = 3;
+  peratom_freq = 1;
+  restart_global = 1;
+  nmax_atom = atom->nmax;
+  memory->create(peratom, std::max(nmax_atom, 1), 3, "hfrac/flow:peratom");
+  array_atom = peratom;
+
+  // fail at once, not at the first run, when the build has no hypre
+  if (!have_linear_solver()) error->all(FLERR, "Fix hfrac/flow requires HFRAC built with hypre");
+}
+
+FixHFRACFlow::~FixHFRACFlow()
+{
+  memory->destroy(peratom);
+}
+
+int FixHFRACFlow::setmask()
+{
+  return PRE_FORCE | POST_FORCE;
+}
+
+/* ---------------------------------------------------------------------- */
+
+void FixHFRACFlow::init()
+{
+  if (!dynamic_cast<BondHFRACBeam *>(force->bond))
+    error->all(FLERR, "Fix hfrac/flow requires bond_style hfrac/beam");
+  if (domain->dimension != 2) error->all(FLERR, "Fix hfrac/flow requires dimension 2");
+  if (atom->tag_enable == 0 || !atom->map_style)
+    error->all(FLERR, "Fix hfrac/flow requires atom IDs and an atom map");
+  if (!atom->radius_flag) error->all(FLERR, "Fix hfrac/flow requires atom attribute radius");
+  if (domain->triclinic) error->all(FLERR, "Fix hfrac/flow does not support triclinic boxes");
+  for (auto &b : bnds)
+    if (!domain->get_region_by_id(b.region))
+      error->all(FLERR, "Fix hfrac/flow boundary region {} does not exist", b.region);
+  if (update->dt <= 0.0) error->all(FLERR, "Fix hfrac/flow requires a positive timestep");
+
+  if (!built) build_lattice();
+  update_broken_from_bonds();
+  partition();
+}
+
+void FixHFRACFlow::setup(int vflag)
+{
+  // fracture volumes of the present state: the baseline of the fracture storage
+  if (!have_vf) {
+    have_vf = true;
+    update_apertures();
+    vf.assign(nnodes, 0.0);
+    for (int t = 0; t < nthroats; t++)
+      if (broken[t]) {
+        const Throat &th = throats[t];
+        const double v = fstore * aperture[t] * th.len;
+        if (th.b >= 0) {
+          vf[th.a] += 0.5 * v;
+          vf[th.b] += 0.5 * v;
+        } else
+          vf[th.a] += v;
+      }
+    if (nsolve == 0) {
+      tot.fracture = 0.0;
+      for (double v : vf) tot.fracture += v;
+    }
+  }
+  post_force(vflag);
+}
+
+void FixHFRACFlow::pre_force(int)
+{
+  // a new time step starts from the state the last one ended in
+  p_start = p;
+  vf_start = vf;
+  tot_start = tot;
+  time_start = time;
+  step_open = true;
+  solve();
+}
+
+/* ----------------------------------------------------------------------
+   the lattice (every rank builds the same one)
+------------------------------------------------------------------------- */
+
+namespace {
+struct RefGeom {
+  std::vector<double> x, y;    // by tag
+  double lx = 0.0, ly = 0.0;
+  void delta(tagint a, tagint b, double &dx, double &dy) const
+  {
+    dx = x[b] - x[a];
+    dy = y[b] - y[a];
+    if (lx > 0.0) dx -= lx * std::round(dx / lx);
+    if (ly > 0.0) dy -= ly * std::round(dy / ly);
+  }
+};
+
+RefGeom gather_reference(LAMMPS *lmp, std::vector<char> &present)
+{
+  Atom *atom = lmp->atom;
+  const int idx = reference_index(lmp);
+  double **ref = atom->darray[idx];
+  std::vector<double> mine;
+  double box[2] = {0.0, 0.0};
+  for (int i = 0; i < atom->nlocal; i++) {
+    mine.push_back((double) atom->tag[i]);
+    mine.push_back(ref[i][REF_X]);
+    mine.push_back(ref[i][REF_Y]);
+    box[0] = std::max(box[0], ref[i][REF_LX]);
+    box[1] = std::max(box[1], ref[i][REF_LY]);
+  }
+  const int nprocs = lmp->comm->nprocs;
+  int n = mine.size();
+  std::vector<int> counts(nprocs), displs(nprocs, 0);
+  MPI_Allgather(&n, 1, MPI_INT, counts.data(), 1, MPI_INT, lmp->world);
+  for (int p = 1; p < nprocs; p++) displs[p] = displs[p - 1] + counts[p - 1];
+  std::vector<double> all(displs.back() + counts.back());
+  MPI_Allgatherv(mine.data(), n, MPI_DOUBLE, all.data(), counts.data(), displs.data(), MPI_DOUBLE,
+                 lmp->world);
+  RefGeom g;
+  MPI_Allreduce(box, &g.lx, 1, MPI_DOUBLE, MPI_MAX, lmp->world);
+  MPI_Allreduce(box + 1, &g.ly, 1, MPI_DOUBLE, MPI_MAX, lmp->world);
+  const tagint ntag = atom->map_tag_max;
+  g.x.assign(ntag + 1, 0.0);
+  g.y.assign(ntag + 1, 0.0);
+  present.assign(ntag + 1, 0);
+  for (size_t k = 0; k < all.size(); k += 3) {
+    const auto t = (tagint) all[k];
+    g.x[t] = all[k + 1];
+    g.y[t] = all[k + 2];
+    present[t] = 1;
+  }
+  return g;
+}
+
+// all bonds present now, as sorted unique (lower tag, higher tag) pairs
+std::vector<std::pair<tagint, tagint>> gather_bonds(LAMMPS *lmp)
+{
+  Atom *atom = lmp->atom;
+  std::vector<tagint> mine;
+  for (int i = 0; i < atom->nlocal; i++)
+    for (int m = 0; m < atom->num_bond[i]; m++) {
+      if (atom->bond_type[i][m] <= 0) continue;
+      const tagint a = atom->tag[i], b = atom->bond_atom[i][m];
+      mine.push_back(std::min(a, b));
+      mine.push_back(std::max(a, b));
+    }
+  const int nprocs = lmp->comm->nprocs;
+  int n = mine.size();
+  std::vector<int> counts(nprocs), displs(nprocs, 0);
+  MPI_Allgather(&n, 1, MPI_INT, counts.data(), 1, MPI_INT, lmp->world);
+  for (int p = 1; p < nprocs; p++) displs[p] = displs[p - 1] + counts[p - 1];
+  std::vector<tagint> all(displs.back() + counts.back());
+  MPI_Allgatherv(mine.data(), n, MPI_LMP_TAGINT, all.data(), counts.data(), displs.data(),
+                 MPI_LMP_TAGINT, lmp->world);
+  std::vector<std::pair<tagint, tagint>> pairs;
+  pairs.reserve(all.size() / 2);
+  for (size_t k = 0; k < all.size(); k += 2) pairs.emplace_back(all[k], all[k + 1]);
+  std::sort(pairs.begin(), pairs.end());
+  pairs.erase(std::unique(pairs.begin(), pairs.end()), pairs.end());
+  return pairs;
+}
+}    // namespace
+
+static RefGeom geom;    // reference positions by tag, valid while a lattice is built
+
+void FixHFRACFlow::build_lattice()
+{
+  std::vector<char> present;
+  geom = gather_reference(lmp, present);
+  const bool from_restart = !pore_atoms.empty();
+
+  auto area2 = [&](tagint a, tagint b, tagint c) {
+    double bx, by, cx, cy;
+    geom.delta(a, b, bx, by);
+    geom.delta(a, c, cx, cy);
+    return bx * cy - by * cx;
+  };
+
+  if (!pore_atoms.empty()) {
+    // from a restart file
+  } else if (!pores_file.empty()) {
+    std::vector<tagint> flat;
+    int n = 0;
+    if (comm->me == 0) {
+      FILE *fp = fopen(pores_file.c_str(), "r");
+      if (!fp)
+        error->one(FLERR, "Cannot open fix hfrac/flow pores file {}: {}", pores_file,
+                   utils::getsyserror());
+      char line[256];
+      while (fgets(line, sizeof(line), fp)) {
+        if (line[0] == '#' || strspn(line, " \t\r\n") == strlen(line)) continue;
+        long long a, b, c;
+        if (sscanf(line, "%lld %lld %lld", &a, &b, &c) != 3) {
+          fclose(fp);
+          error->one(FLERR, "Fix hfrac/flow pores file {}: bad line: {}", pores_file,
+                     utils::trim(line));
+        }
+        flat.push_back(a);
+        flat.push_back(b);
+        flat.push_back(c);
+      }
+      fclose(fp);
+      n = flat.size();
+    }
+    MPI_Bcast(&n, 1, MPI_INT, 0, world);
+    flat.resize(n);
+    MPI_Bcast(flat.data(), n, MPI_LMP_TAGINT, 0, world);
+    for (int k = 0; k < n; k += 3) {
+      std::array<tagint, 3> t = {flat[k], flat[k + 1], flat[k + 2]};
+      for (tagint a : t)
+        if (a < 1 || a >= (tagint) present.size() || !present[a])
+          error->all(FLERR, "Fix hfrac/flow pores file {}: atom {} does not exist", pores_file, a);
+      std::sort(t.begin(), t.end());
+      pore_atoms.push_back(t);
+    }
+  } else {
+    // faces among the 3-cycles of the bond graph: on each side of each edge, the smallest
+    // triangle (a 3-cycle that encloses other discs is never the smallest on any side)
+    auto bonds = gather_bonds(lmp);
+    const tagint ntag = present.size() - 1;
+    std::vector<int> ptr(ntag + 2, 0);
+    std::vector<tagint> adj;
+    for (auto &b : bonds) ptr[b.first + 1]++;
+    for (tagint t = 0; t <= ntag; t++) ptr[t + 1] += ptr[t];
+    adj.resize(bonds.size());
+    {
+      std::vector<int> fill(ptr.begin(), ptr.end() - 1);
+      for (auto &b : bonds) adj[fill[b.first]++] = b.second;
+    }
+    auto bonded = [&](tagint a, tagint b) {
+      return std::binary_search(adj.begin() + ptr[a], adj.begin() + ptr[a + 1], b);
+    };
+    std::vector<std::array<tagint, 3>> cand;
+    for (tagint a = 1; a <= ntag; a++)
+      for (int m = ptr[a]; m < ptr[a + 1]; m++)
+        for (int q = m + 1; q < ptr[a + 1]; q++)
+          if (bonded(adj[m], adj[q])) cand.push_back({a, adj[m], adj[q]});
+    struct Side {
+      tagint u, v;
+      int side;
+      double area;
+      int tri;
+    };
+    std::vector<Side> sides;
+    for (int k = 0; k < (int) cand.size(); k++) {
+      auto &t = cand[k];
+      const double A = std::fabs(area2(t[0], t[1], t[2]));
+      const int e[3][3] = {{0, 1, 2}, {0, 2, 1}, {1, 2, 0}};
+      for (auto &ed : e) {
+        const double s = area2(t[ed[0]], t[ed[1]], t[ed[2]]);
+        sides.push_back({t[ed[0]], t[ed[1]], s > 0 ? 1 : -1, A, k});
+      }
+    }
+    std::sort(sides.begin(), sides.end(), [](const Side &a, const Side &b) {
+      return std::tie(a.u, a.v, a.side, a.area, a.tri) < std::tie(b.u, b.v, b.side, b.area, b.tri);
+    });
+    std::vector<int> wins(cand.size(), 0);
+    for (size_t k = 0; k < sides.size(); k++)
+      if (k == 0 || sides[k].u != sides[k - 1].u || sides[k].v != sides[k - 1].v ||
+          sides[k].side != sides[k - 1].side)
+        wins[sides[k].tri]++;
+    for (int k = 0; k < (int) cand.size(); k++)
+      if (wins[k] == 3) pore_atoms.push_back(cand[k]);
+  }
+
+  npores = pore_atoms.size();
+  if (npores == 0) error->all(FLERR, "Fix hfrac/flow found no pores (bond triangles)");
+
+  pore_area.resize(npores);
+  pore_cx.resize(npores);
+  pore_cy.resize(npores);
+  for (int k = 0; k < npores; k++) {
+    auto &t = pore_atoms[k];
+    double A2 = area2(t[0], t[1], t[2]);
+    if (A2 < 0.0) {
+      std::swap(t[1], t[2]);    // counter-clockwise
+      A2 = -A2;
+    }
+    if (A2 <= 0.0) error->all(FLERR, "Fix hfrac/flow pore {} {} {} has no area", t[0], t[1], t[2]);
+    pore_area[k] = 0.5 * A2;
+    double bx, by, cx, cy;
+    geom.delta(t[0], t[1], bx, by);
+    geom.delta(t[0], t[2], cx, cy);
+    pore_cx[k] = geom.x[t[0]] + (bx + cx) / 3.0;
+    pore_cy[k] = geom.y[t[0]] + (by + cy) / 3.0;
+  }
+
+  make_throats();
+  gradient_samples();
+
+  storage0.assign(nnodes, 0.0);
+  for (int k = 0; k < npores; k++) storage0[k] = porosity * pore_area[k];
+  if (from_restart && (int) p.size() != nnodes)
+    error->all(FLERR,
+               "Fix hfrac/flow: the restart file has {} flow nodes, the lattice with these "
+               "boundaries {}",
+               p.size(), nnodes);
+  if ((int) p.size() != nnodes) p.assign(nnodes, p_init);
+  p_start = p;
+  vf.assign(nnodes, 0.0);
+  vf_start = vf;
+  for (auto &s : sources) {
+    double best = 1e300;
+    for (int k = 0; k < npores; k++) {
+      double dx = pore_cx[k] - s.x, dy = pore_cy[k] - s.y;
+      if (geom.lx > 0.0) dx -= geom.lx * std::round(dx / geom.lx);
+      if (geom.ly > 0.0) dy -= geom.ly * std::round(dy / geom.ly);
+      if (dx * dx + dy * dy < best) {
+        best = dx * dx + dy * dy;
+        s.node = k;
+      }
+    }
+  }
+  built = true;
+  geom = RefGeom();
+
+  if (comm->me == 0) {
+    int nb = 0;
+    for (auto &th : throats) nb += (th.b != NOFLOW && th.b < 0) || th.b >= npores;
+    utils::logmesg(lmp,
+                   "fix hfrac/flow: {} pores, {} throats ({} on the outer boundary, {} joined to "
+                   "boundary nodes), {} source(s)\n",
+                   npores, nthroats,
+                   std::count_if(throats.begin(), throats.end(),
+                                 [](const Throat &t) {
+                                   return t.b < 0;
+                                 }),
+                   nb, sources.size());
+  }
+}
+
+void FixHFRACFlow::make_throats()
+{
+  struct Edge {
+    tagint u, v;
+    int pore;
+  };
+  std::vector<Edge> edges;
+  edges.reserve(3 * npores);
+  for (int k = 0; k < npores; k++) {
+    auto &t = pore_atoms[k];
+    for (int e = 0; e < 3; e++) {
+      const tagint u = t[e], v = t[(e + 1) % 3];
+      edges.push_back({std::min(u, v), std::max(u, v), k});
+    }
+  }
+  std::sort(edges.begin(), edges.end(), [](const Edge &a, const Edge &b) {
+    return std::tie(a.u, a.v, a.pore) < std::tie(b.u, b.v, b.pore);
+  });
+
+  // signed distance from the circumcentre of pore k to the line of its edge (u, v), positive
+  // towards the pore
+  auto circ_distance = [&](int k, tagint u, tagint v) {
+    auto &t = pore_atoms[k];
+    double px[3], py[3];
+    for (int m = 0; m < 3; m++) geom.delta(t[0], t[m], px[m], py[m]);
+    const double bx = px[1], by = py[1], cx = px[2], cy = py[2];
+    const double D = 2.0 * (bx * cy - by * cx);
+    const double ox = (cy * (bx * bx + by * by) - by * (cx * cx + cy * cy)) / D;
+    const double oy = (bx * (cx * cx + cy * cy) - cx * (bx * bx + by * by)) / D;
+    int iu = 0, iv = 0, iw = 0;
+    for (int m = 0; m < 3; m++) {
+      if (t[m] == u) iu = m;
+      if (t[m] == v) iv = m;
+    }
+    iw = 3 - iu - iv;
+    const double ex = px[iv] - px[iu], ey = py[iv] - py[iu], w = std::sqrt(ex * ex + ey * ey);
+    double nx = -ey / w, ny = ex / w;
+    if (nx * (px[iw] - px[iu]) + ny * (py[iw] - py[iu]) < 0.0) {
+      nx = -nx;
+      ny = -ny;
+    }
+    return nx * (ox - px[iu]) + ny * (oy - py[iu]);
+  };
+
+  std::vector<Region *> regions;
+  for (auto &b : bnds) {
+    regions.push_back(domain->get_region_by_id(b.region));
+    regions.back()->prematch();
+  }
+  nnodes = npores;
+  for (auto &b : bnds)
+    if (!b.fixed) b.node = nnodes++;
+  std::vector<int> bnd_edges(bnds.size(), 0);
+
+  throats.clear();
+  for (size_t k = 0; k < edges.size();) {
+    size_t m = k + 1;
+    while (m < edges.size() && edges[m].u == edges[k].u && edges[m].v == edges[k].v) m++;
+    if (m - k > 2)
+      error->all(FLERR, "Fix hfrac/flow: bond {}-{} borders {} pores; the lattice is not planar",
+                 edges[k].u, edges[k].v, m - k);
+    Throat th;
+    th.ti = edges[k].u;
+    th.tj = edges[k].v;
+    double ex, ey;
+    geom.delta(th.ti, th.tj, ex, ey);
+    th.width = std::sqrt(ex * ex + ey * ey);
+    th.a = edges[k].pore;
+    double h = circ_distance(th.a, th.ti, th.tj);
+    if (m - k == 2) {
+      th.b = edges[k + 1].pore;
+      h += circ_distance(th.b, th.ti, th.tj);
+    } else {
+      th.b = NOFLOW;
+      const double mx = geom.x[th.ti] + 0.5 * ex, my = geom.y[th.ti] + 0.5 * ey;
+      for (size_t r = 0; r < bnds.size(); r++)
+        if (regions[r]->match(mx, my, 0.0)) {
+          th.b = bnds[r].fixed ? FIXED - (int) r : bnds[r].node;
+          bnd_edges[r]++;
+          break;
+        }
+    }
+    th.len = std::max(h, LEN_FLOOR * th.width);
+    th.tm = lambda * th.width / th.len;
+    throats.push_back(th);
+    k = m;
+  }
+  nthroats = throats.size();
+  for (size_t r = 0; r < bnds.size(); r++)
+    if (bnd_edges[r] == 0)
+      error->all(FLERR,
+                 "Fix hfrac/flow boundary region {} contains no boundary edge of the lattice",
+                 bnds[r].region);
+
+  node_throat_ptr.assign(nnodes + 1, 0);
+  for (auto &th : throats) {
+    node_throat_ptr[th.a + 1]++;
+    if (th.b >= 0) node_throat_ptr[th.b + 1]++;
+  }
+  for (int n = 0; n < nnodes; n++) node_throat_ptr[n + 1] += node_throat_ptr[n];
+  node_throat.resize(node_throat_ptr[nnodes]);
+  std::vector<int> fill(node_throat_ptr.begin(), node_throat_ptr.end() - 1);
+  for (int t = 0; t < nthroats; t++) {
+    node_throat[fill[throats[t].a]++] = t;
+    if (throats[t].b >= 0) node_throat[fill[throats[t].b]++] = t;
+  }
+  broken.assign(nthroats, 0);
+  aperture.assign(nthroats, 0.0);
+}
+
+void FixHFRACFlow::gradient_samples()
+{
+  // sample points of each disc, relative to its reference position
+  const tagint ntag = geom.x.size() - 1;
+  struct S {
+    tagint tag;
+    int node;
+    double dx, dy;
+  };
+  std::vector<S> all;
+  for (int k = 0; k < npores; k++) {
+    auto &t = pore_atoms[k];
+    for (int m = 0; m < 3; m++) {
+      double dx, dy;
+      geom.delta(t[m], t[0], dx, dy);
+      all.push_back({t[m], k, dx + pore_cx[k] - geom.x[t[0]], dy + pore_cy[k] - geom.y[t[0]]});
+    }
+  }
+  for (auto &th : throats)
+    if (th.b != NOFLOW && (th.b < 0 || th.b >= npores)) {
+      double ex, ey;
+      geom.delta(th.ti, th.tj, ex, ey);
+      all.push_back({th.ti, th.b, 0.5 * ex, 0.5 * ey});
+      all.push_back({th.tj, th.b, -0.5 * ex, -0.5 * ey});
+    }
+  std::stable_sort(all.begin(), all.end(), [](const S &a, const S &b) {
+    return a.tag < b.tag;
+  });
+
+  sample_ptr.assign(ntag + 2, 0);
+  for (auto &s : all) sample_ptr[s.tag + 1]++;
+  for (tagint t = 0; t <= ntag; t++) sample_ptr[t + 1] += sample_ptr[t];
+  sample_node.resize(all.size());
+  sample_w.assign(3 * all.size(), 0.0);
+  for (tagint t = 1; t <= ntag; t++) {
+    const int lo = sample_ptr[t], hi = sample_ptr[t + 1];
+    if (hi == lo) continue;
+    Eigen::Matrix3d M = Eigen::Matrix3d::Zero();
+    double scale = 0.0;
+    for (int k = lo; k < hi; k++) {
+      const Eigen::Vector3d w(1.0, all[k].dx, all[k].dy);
+      M += w * w.transpose();
+      scale += all[k].dx * all[k].dx + all[k].dy * all[k].dy;
+      sample_node[k] = all[k].node;
+    }
+    // a plane needs three samples not on one line; otherwise the mean and no gradient
+    Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(M);
+    const bool plane =
+        (hi - lo) >= 3 && es.eigenvalues()[0] > 1e-8 * std::max(scale, 1e-300) / (hi - lo);
+    Eigen::Matrix3d Minv = plane ? Eigen::Matrix3d(M.inverse()) : Eigen::Matrix3d::Zero();
+    for (int k = lo; k < hi; k++) {
+      if (plane) {
+        const Eigen::Vector3d w = Minv * Eigen::Vector3d(1.0, all[k].dx, all[k].dy);
+        for (int c = 0; c < 3; c++) sample_w[3 * k + c] = w[c];
+      } else
+        sample_w[3 * k] = 1.0 / (hi - lo);
+    }
+  }
+}
+
+/* ----------------------------------------------------------------------
+   rows of each rank: the pores of its discs, contiguous
+------------------------------------------------------------------------- */
+
+void FixHFRACFlow::partition()
+{
+  const tagint ntag = atom->map_tag_max;
+  std::vector<int> own(ntag + 1, -1), owner(ntag + 1, -1);
+  for (int i = 0; i < atom->nlocal; i++) own[atom->tag[i]] = comm->me;
+  MPI_Allreduce(own.data(), owner.data(), ntag + 1, MPI_INT, MPI_MAX, world);
+  std::vector<int> node_rank(nnodes, 0);
+  for (int k = 0; k < npores; k++) {
+    for (tagint a : pore_atoms[k])
+      if (a > ntag || owner[a] < 0)
+        error->all(FLERR, "Fix hfrac/flow: disc {} of pore {} no longer exists", a, k);
+    node_rank[k] = owner[pore_atoms[k][0]];
+  }
+  std::vector<int> count(comm->nprocs, 0), start(comm->nprocs, 0);
+  for (int n = 0; n < nnodes; n++) count[node_rank[n]]++;
+  for (int r = 1; r < comm->nprocs; r++) start[r] = start[r - 1] + count[r - 1];
+  row_of_node.resize(nnodes);
+  node_of_row.resize(nnodes);
+  std::vector<int> fill = start;
+  for (int n = 0; n < nnodes; n++) {
+    row_of_node[n] = fill[node_rank[n]]++;
+    node_of_row[row_of_node[n]] = n;
+  }
+  ilower = start[comm->me];
+  iupper = ilower + count[comm->me] - 1;
+  solver.reset(make_linear_solver(world, ilower, iupper, method, tol, maxiter));
+  changed_since_setup = 1 << 30;    // a new solver needs a setup
+}
+
+void FixHFRACFlow::update_broken_from_bonds()
+{
+  auto bonds = gather_bonds(lmp);
+  for (int t = 0; t < nthroats; t++) {
+    const bool present = std::binary_search(bonds.begin(), bonds.end(),
+                                            std::make_pair(throats[t].ti, throats[t].tj));
+    if (broken[t] != !present) changed_since_setup++;
+    broken[t] = !present;
+  }
+}
+
+void FixHFRACFlow::bond_broken(tagint lo, tagint hi)
+{
+  if (!built) return;
+  // throats are sorted by (ti, tj)
+  Throat key;
+  key.ti = lo;
+  key.tj = hi;
+  auto it =
+      std::lower_bound(throats.begin(), throats.end(), key, [](const Throat &a, const Throat &b) {
+        return std::tie(a.ti, a.tj) < std::tie(b.ti, b.tj);
+      });
+  if (it == throats.end() || it->ti != lo || it->tj != hi) return;    // a bond of no pore
+  const int t = it - throats.begin();
+  if (broken[t]) return;
+  broken[t] = 1;
+  changed_since_setup++;
+  if (resolve && step_open) solve();
+}
+
+// apertures of the broken throats, computed by the owner of the lower-tag disc
+void FixHFRACFlow::update_apertures()
+{
+  std::vector<double> mine;
+  double **x = atom->x;
+  for (int t = 0; t < nthroats; t++) {
+    if (!broken[t]) continue;
+    int i = atom->map(throats[t].ti);
+    if (i < 0 || i >= atom->nlocal) continue;
+    int j = atom->map(throats[t].tj);
+    if (j < 0)
+      error->one(FLERR,
+                 "Fix hfrac/flow: the discs {} and {} of a broken bond are further apart than "
+                 "the ghost cutoff; increase comm_modify cutoff",
+                 throats[t].ti, throats[t].tj);
+    j = domain->closest_image(i, j);
+    const double dx = x[j][0] - x[i][0], dy = x[j][1] - x[i][1];
+    mine.push_back(t);
+    mine.push_back(std::max(std::sqrt(dx * dx + dy * dy) - throats[t].width, 0.0) + bres);
+  }
+  const int nprocs = comm->nprocs;
+  int n = mine.size();
+  std::vector<int> counts(nprocs), displs(nprocs, 0);
+  MPI_Allgather(&n, 1, MPI_INT, counts.data(), 1, MPI_INT, world);
+  for (int r = 1; r < nprocs; r++) displs[r] = displs[r - 1] + counts[r - 1];
+  std::vector<double> all(displs.back() + counts.back());
+  MPI_Allgatherv(mine.data(), n, MPI_DOUBLE, all.data(), counts.data(), displs.data(), MPI_DOUBLE,
+                 world);
+  std::fill(aperture.begin(), aperture.end(), 0.0);
+  for (size_t k = 0; k < all.size(); k += 2) aperture[(int) all[k]] = all[k + 1];
+}
+
+double FixHFRACFlow::conductance(int t) const
+{
+  const Throat &th = throats[t];
+  if (!broken[t]) return th.tm;
+  const double b = aperture[t];
+  return th.tm + (lambda / kmatrix) * b * b * b / (12.0 * th.len);
+}
+
+double FixHFRACFlow::node_value(int node) const
+{
+  return node >= 0 ? p[node] : bnds[FIXED - node].value;
+}
+
+/* ----------------------------------------------------------------------
+   one backward Euler step from p_start
+------------------------------------------------------------------------- */
+
+void FixHFRACFlow::solve()
+{
+  const double dt = update->dt;
+  time = time_start + dt;
+  update_apertures();
+
+  std::vector<double> T(nthroats);
+  for (int t = 0; t < nthroats; t++) T[t] = conductance(t);
+  vf.assign(nnodes, 0.0);
+  if (fstore > 0.0)
+    for (int t = 0; t < nthroats; t++)
+      if (broken[t]) {
+        const Throat &th = throats[t];
+        const double v = fstore * aperture[t] * th.len;
+        if (th.b >= 0) {
+          vf[th.a] += 0.5 * v;
+          vf[th.b] += 0.5 * v;
+        } else
+          vf[th.a] += v;
+      }
+
+  std::vector<double> diag(nnodes), rhs(nnodes), Q(nnodes, 0.0);
+  for (auto &s : sources) Q[s.node] += s.rate;
+  for (auto &b : bnds)
+    if (!b.fixed) Q[b.node] += b.value;
+  for (int n = 0; n < nnodes; n++) {
+    diag[n] = storage0[n] / dt;
+    rhs[n] = storage0[n] / dt * p_start[n] + Q[n] - (vf[n] - vf_start[n]) / dt;
+  }
+  for (int t = 0; t < nthroats; t++) {
+    const Throat &th = throats[t];
+    if (th.b == NOFLOW) continue;
+    diag[th.a] += T[t];
+    if (th.b >= 0)
+      diag[th.b] += T[t];
+    else
+      rhs[th.a] += T[t] * bnds[FIXED - th.b].value;
+  }
+  for (int n = 0; n < nnodes; n++)
+    if (!(diag[n] > 0.0))
+      error->all(FLERR, "Fix hfrac/flow: node {} has no storage and no conductance", n);
+
+  // my rows, scaled to unit diagonal: D^-1/2 A D^-1/2 y = D^-1/2 b, p = D^-1/2 y
+  const int nrow = iupper - ilower + 1;
+  std::vector<int> rowptr(nrow + 1, 0), cols;
+  std::vector<double> vals, b(nrow), y(nrow);
+  for (int r = 0; r < nrow; r++) {
+    const int n = node_of_row[ilower + r];
+    const double sn = 1.0 / std::sqrt(diag[n]);
+    cols.push_back(ilower + r);
+    vals.push_back(1.0);
+    for (int k = node_throat_ptr[n]; k < node_throat_ptr[n + 1]; k++) {
+      const Throat &th = throats[node_throat[k]];
+      const int other = (th.a == n) ? th.b : th.a;
+      if (other < 0) continue;
+      cols.push_back(row_of_node[other]);
+      vals.push_back(-T[node_throat[k]] * sn / std::sqrt(diag[other]));
+    }
+    rowptr[r + 1] = cols.size();
+    b[r] = rhs[n] * sn;
+    y[r] = p[n] / sn;
+  }
+
+  const bool setup = reuse == 0 || dt != dt_setup || changed_since_setup >= reuse ||
+      last_iter > std::max(2 * setup_iter, setup_iter + 10);
+  if (setup) {
+    nsetup++;
+    dt_setup = dt;
+    changed_since_setup = 0;
+  }
+  solver->set_matrix(rowptr, cols, vals, setup);
+  std::string msg;
+  const int err = solver->solve(b, y, last_iter, last_relres, msg);
+  if (setup) setup_iter = last_iter;
+  int anyerr;
+  MPI_Allreduce(&err, &anyerr, 1, MPI_INT, MPI_MAX, world);
+  if (anyerr)
+    error->all(FLERR,
+               "Fix hfrac/flow: the {} solve failed at step {} ({}): relative residual {:.3g} "
+               "after {} iterations, tol {:.3g}",
+               method == LinearSolver::PCG ? "PCG" : "GMRES", update->ntimestep, msg, last_relres,
+               last_iter, tol);
+  nsolve++;
+
+  // pressures to every rank, in node order
+  for (int r = 0; r < nrow; r++) y[r] /= std::sqrt(diag[node_of_row[ilower + r]]);
+  std::vector<int> counts(comm->nprocs), displs(comm->nprocs, 0);
+  MPI_Allgather(&nrow, 1, MPI_INT, counts.data(), 1, MPI_INT, world);
+  for (int r = 1; r < comm->nprocs; r++) displs[r] = displs[r - 1] + counts[r - 1];
+  std::vector<double> all(nnodes);
+  MPI_Allgatherv(y.data(), nrow, MPI_DOUBLE, all.data(), counts.data(), displs.data(), MPI_DOUBLE,
+                 world);
+  for (int r = 0; r < nnodes; r++) p[node_of_row[r]] = all[r];
+  for (int n = 0; n < nnodes; n++)
+    if (!std::isfinite(p[n]))
+      error->all(FLERR, "Fix hfrac/flow: pressure of node {} is {} at step {}", n, p[n],
+                 update->ntimestep);
+
+  // volumes
+  for (auto &bd : bnds) {
+    bd.flow = bd.fixed ? 0.0 : bd.value;
+    if (!bd.fixed) bd.pressure = p[bd.node];
+  }
+  for (int t = 0; t < nthroats; t++) {
+    const Throat &th = throats[t];
+    if (th.b < 0 && th.b != NOFLOW)
+      bnds[FIXED - th.b].flow += T[t] * (bnds[FIXED - th.b].value - p[th.a]);
+  }
+  double inj = 0.0, out = 0.0, dm = 0.0, df = 0.0;
+  for (auto &s : sources) inj += s.rate * dt;
+  for (auto &bd : bnds) {
+    if (bd.fixed)
+      out -= bd.flow * dt;
+    else
+      inj += bd.flow * dt;
+  }
+  for (int n = 0; n < nnodes; n++) {
+    dm += storage0[n] * (p[n] - p_start[n]);
+    df += vf[n] - vf_start[n];
+  }
+  tot.injected = tot_start.injected + inj;
+  tot.outflow = tot_start.outflow + out;
+  tot.matrix = tot_start.matrix + dm;
+  tot.fracture = tot_start.fracture + df;
+  const double scale =
+      std::max({std::fabs(inj), std::fabs(out), std::fabs(dm), std::fabs(df), 1e-300});
+  step_error = std::fabs(inj - out - dm - df) / scale;
+
+  if (verify) verify_direct(diag, rhs);
+  if (dump_every && update->ntimestep % dump_every == 0) write_dump();
+}
+
+/* ----------------------------------------------------------------------
+   verify yes: the same system solved directly (Eigen, rank 0) and the condition number of the
+   scaled matrix, for the stability tests
+------------------------------------------------------------------------- */
+
+void FixHFRACFlow::verify_direct(const std::vector<double> &diag, const std::vector<double> &rhs)
+{
+  double res[2] = {0.0, 0.0};
+  if (comm->me == 0) {
+    if (nnodes > VERIFY_MAX)
+      error->one(FLERR, "Fix hfrac/flow verify is for systems of at most {} nodes", VERIFY_MAX);
+    Eigen::MatrixXd A = Eigen::MatrixXd::Zero(nnodes, nnodes);
+    for (int n = 0; n < nnodes; n++) A(n, n) = diag[n];
+    for (int t = 0; t < nthroats; t++) {
+      const Throat &th = throats[t];
+      if (th.b < 0) continue;
+      const double T = conductance(t);
+      A(th.a, th.b) -= T;
+      A(th.b, th.a) -= T;
+    }
+    Eigen::VectorXd bb = Eigen::Map<const Eigen::VectorXd>(rhs.data(), nnodes);
+    Eigen::VectorXd s =
+        Eigen::Map<const Eigen::VectorXd>(diag.data(), nnodes).cwiseSqrt().cwiseInverse();
+    Eigen::MatrixXd As = s.asDiagonal() * A * s.asDiagonal();
+    Eigen::VectorXd x = s.asDiagonal() * As.ldlt().solve(s.asDiagonal() * bb);
+    Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(As, Eigen::EigenvaluesOnly);
+    res[1] = es.eigenvalues().maxCoeff() / es.eigenvalues().minCoeff();
+    double emax = 0.0, xmax = 0.0;
+    for (int n = 0; n < nnodes; n++) {
+      emax = std::max(emax, std::fabs(x[n] - p[n]));
+      xmax = std::max(xmax, std::fabs(x[n]));
+    }
+    res[0] = emax / std::max(xmax, 1e-300);
+  }
+  MPI_Bcast(res, 2, MPI_DOUBLE, 0, world);
+  verify_err = res[0];
+  verify_cond = res[1];
+}
+
+/* ---------------------------------------------------------------------- */
+
+void FixHFRACFlow::post_force(int)
+{
+  if (atom->nmax > nmax_atom) {
+    nmax_atom = atom->nmax;
+    memory->destroy(peratom);
+    memory->create(peratom, nmax_atom, 3, "hfrac/flow:peratom");
+    array_atom = peratom;
+  }
+  double **f = atom->f, *radius = atom->radius;
+  const tagint ntag = sample_ptr.size() - 2;
+  for (int i = 0; i < atom->nlocal; i++) {
+    double g[3] = {0.0, 0.0, 0.0};
+    const tagint t = atom->tag[i];
+    if (t <= ntag)
+      for (int k = sample_ptr[t]; k < sample_ptr[t + 1]; k++) {
+        const double v = node_value(sample_node[k]);
+        for (int c = 0; c < 3; c++) g[c] += sample_w[3 * k + c] * v;
+      }
+    for (int c = 0; c < 3; c++) peratom[i][c] = g[c];
+    if (forceflag && (atom->mask[i] & groupbit)) {
+      const double area = MY_PI * radius[i] * radius[i];
+      f[i][0] -= g[1] * area;
+      f[i][1] -= g[2] * area;
+    }
+  }
+}
+
+double FixHFRACFlow::compute_vector(int n)
+{
+  switch (n) {
+    case 0:
+      return time;
+    case 1:
+      for (auto &b : bnds)
+        if (!b.fixed) return b.pressure;
+      return sources.empty() ? 0.0 : p[sources[0].node];
+    case 2:
+      return tot.injected;
+    case 3:
+      return tot.matrix;
+    case 4:
+      return tot.fracture;
+    case 5:
+      return tot.outflow;
+    case 6:
+      return step_error;
+    case 7:
+      return last_iter;
+    case 8:
+      return last_relres;
+    case 9:
+      return std::count(broken.begin(), broken.end(), 1);
+    case 10:
+      return nsetup;
+    case 11:
+      return verify_err;
+    case 12:
+      return verify_cond;
+    default: {
+      const int k = (n - NVECTOR) / 2;
+      return (n - NVECTOR) % 2 ? bnds[k].flow : bnds[k].pressure;
+    }
+  }
+}
+
+/* ---------------------------------------------------------------------- */
+
+void FixHFRACFlow::write_dump()
+{
+  if (comm->me != 0) return;
+  auto name = fmt::format("{}.{}.pores", dump_prefix, update->ntimestep);
+  FILE *fp = fopen(name.c_str(), "w");
+  if (!fp)
+    error->one(FLERR, "Cannot open fix hfrac/flow dump file {}: {}", name, utils::getsyserror());
+  fmt::print(fp, "# step {} time {:.10g}\n# x y p area\n", update->ntimestep, time);
+  for (int k = 0; k < npores; k++)
+    fmt::print(fp, "{:.8g} {:.8g} {:.10g} {:.6g}\n", pore_cx[k], pore_cy[k], p[k], pore_area[k]);
+  fclose(fp);
+  name = fmt::format("{}.{}.throats", dump_prefix, update->ntimestep);
+  fp = fopen(name.c_str(), "w");
+  if (!fp)
+    error->one(FLERR, "Cannot open fix hfrac/flow dump file {}: {}", name, utils::getsyserror());
+  fmt::print(fp, "# step {} time {:.10g}\n# tag1 tag2 pore1 pore2 broken aperture conductance\n",
+             update->ntimestep, time);
+  for (int t = 0; t < nthroats; t++)
+    fmt::print(fp, "{} {} {} {} {} {:.6g} {:.6g}\n", throats[t].ti, throats[t].tj, throats[t].a,
+               throats[t].b, (int) broken[t], aperture[t], conductance(t));
+  fclose(fp);
+}
+
+/* ----------------------------------------------------------------------
+   restart: the pores, the pressures and the running totals
+------------------------------------------------------------------------- */
+
+void FixHFRACFlow::write_restart(FILE *fp)
+{
+  if (comm->me != 0) return;
+  std::vector<double> buf = {(double) npores, (double) nnodes, time,         tot.injected,
+                             tot.outflow,     tot.matrix,      tot.fracture, (double) nsolve};
+  for (auto &t : pore_atoms)
+    for (tagint a : t) buf.push_back((double) a);
+  buf.insert(buf.end(), p.begin(), p.end());
+  int n = buf.size();
+  fwrite(&n, sizeof(int), 1, fp);
+  fwrite(buf.data(), sizeof(double), n, fp);
+}
+
+void FixHFRACFlow::restart(char *buf)
+{
+  auto *d = (double *) buf;
+  const int np = (int) d[0], nn = (int) d[1];
+  time = time_start = d[2];
+  tot = {d[3], d[4], d[5], d[6]};
+  tot_start = tot;
+  nsolve = (int) d[7];
+  pore_atoms.resize(np);
+  int k = 8;
+  for (auto &t : pore_atoms)
+    for (tagint &a : t) a = (tagint) d[k++];
+  p.assign(d + k, d + k + nn);
+}
+
+double FixHFRACFlow::memory_usage()
+{
+  double bytes = (double) npores * (3 * sizeof(tagint) + 3 * sizeof(double));
+  bytes +=
+      (double) nthroats * (sizeof(Throat) + sizeof(char) + 2 * sizeof(double) + 2 * sizeof(int));
+  bytes += (double) nnodes * 8 * sizeof(double);
+  bytes += (double) sample_node.size() * (sizeof(int) + 3 * sizeof(double));
+  bytes += (double) nmax_atom * 3 * sizeof(double);
+  return bytes;
+}

@@ -1,0 +1,122 @@
+/* -*- c++ -*- ----------------------------------------------------------
+   HFRAC: fluid flow on the lattice conjugate to the disc network (a pore per bond
+   triangle, a throat across each bond), matrix diffusion and cubic-law flow in broken
+   bonds, solved by backward Euler with hypre, and the pressure-gradient force on the
+   discs (Huang, Mattson and Podgornay, section 2.2, eqs. 4-12).
+------------------------------------------------------------------------- */
+
+#ifdef FIX_CLASS
+// clang-format off
+FixStyle(hfrac/flow,FixHFRACFlow);
+// clang-format on
+#else
+
+#ifndef LMP_FIX_HFRAC_FLOW_H
+#define LMP_FIX_HFRAC_FLOW_H
+
+#include "fix.h"
+#include "fix_hfrac_relax.h"
+
+#include <array>
+#include <memory>
+#include <string>
+#include <vector>
+
+namespace LAMMPS_NS {
+namespace HFRAC_NS {
+  class LinearSolver;
+}
+
+class FixHFRACFlow : public Fix, public HFRACBreakObserver {
+ public:
+  FixHFRACFlow(class LAMMPS *, int, char **);
+  ~FixHFRACFlow() override;
+  int setmask() override;
+  void init() override;
+  void setup(int) override;
+  void pre_force(int) override;
+  void post_force(int) override;
+  double compute_vector(int) override;
+  void write_restart(FILE *) override;
+  void restart(char *) override;
+  double memory_usage() override;
+  void bond_broken(tagint lo, tagint hi) override;
+
+ protected:
+  // keywords
+  double lambda, porosity, kmatrix, bres, fstore, p_init, tol;
+  int maxiter, method, resolve, reuse, forceflag, verify, dump_every;
+  std::string pores_file, dump_prefix;
+
+  struct Boundary {    // boundary edges inside a region, joined to one node
+    std::string region;
+    bool fixed;    // fixed pressure, else injection at a rate
+    double value;
+    int node;       // unknown (rate) or -1
+    double flow;    // present flow rate into the rock
+    double pressure;
+  };
+  struct Source {    // injection at a rate into the pore nearest a point
+    double x, y, rate;
+    int node;
+  };
+  std::vector<Boundary> bnds;
+  std::vector<Source> sources;
+
+  // the lattice, the same on every rank (built once; see the .cpp)
+  bool built;
+  int npores, nnodes, nthroats;
+  std::vector<std::array<tagint, 3>> pore_atoms;
+  std::vector<double> pore_area, pore_cx, pore_cy;
+  struct Throat {
+    int a, b;                 // nodes; b < 0: NOFLOW, or FIXED - k for fixed-pressure boundary k
+    tagint ti, tj;            // the bond it crosses
+    double width, len, tm;    // bond length, node distance, matrix conductance
+  };
+  std::vector<Throat> throats;
+  std::vector<int> node_throat_ptr, node_throat;    // throats of each node
+  std::vector<char> broken;
+  std::vector<double> aperture;
+  // gradient samples per atom (by tag): node (or FIXED - k) and weights for p, dp/dx, dp/dy
+  std::vector<int> sample_ptr, sample_node;
+  std::vector<double> sample_w;
+
+  // state
+  std::vector<double> p, p_start, vf, vf_start;    // node pressures, fracture volume per node
+  std::vector<double> storage0;                    // n * area per node
+  double time, time_start;
+  double verify_err, verify_cond;    // verify yes: difference to a direct solve, condition
+  bool have_vf;                      // fracture volumes of the present state known
+  struct Totals {
+    double injected, outflow, matrix, fracture;
+  } tot, tot_start;
+  double step_error, last_relres;
+  int last_iter, nsetup, changed_since_setup, setup_iter, nsolve;
+  bool step_open;
+  double dt_setup;
+
+  // parallel layout: each rank owns the pores of its atoms, as contiguous hypre rows
+  std::vector<int> row_of_node, node_of_row;
+  int ilower, iupper;
+  std::unique_ptr<HFRAC_NS::LinearSolver> solver;
+
+  int nmax_atom;
+  double **peratom;    // pressure at the disc and its gradient
+
+  void build_lattice();
+  void make_throats();
+  void gradient_samples();
+  void partition();
+  void update_broken_from_bonds();
+  void update_apertures();
+  void solve();
+  void verify_direct(const std::vector<double> &diag, const std::vector<double> &rhs);
+  double conductance(int t) const;
+  double node_value(int node) const;
+  void write_dump();
+};
+
+}    // namespace LAMMPS_NS
+
+#endif
+#endif
