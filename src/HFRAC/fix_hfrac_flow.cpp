@@ -26,8 +26,8 @@
    (O(pores) memory and an allgather per solve); assembly and solve are distributed.
 
    Force. On each disc -grad(p) pi r^2 (eq. 10), the gradient a least-squares plane through
-   the pressures of its pores (at their centroids) and of the boundary nodes on its edges,
-   constant during a relaxation.
+   the pressures of its pores (at their nodes) and of the boundary nodes on its edges,
+   constant during a relaxation; discs left with no bond feel none.
 ------------------------------------------------------------------------- */
 
 #include "fix_hfrac_flow.h"
@@ -489,11 +489,13 @@ void FixHFRACFlow::build_lattice()
     }
     if (A2 <= 0.0) error->all(FLERR, "Fix hfrac/flow pore {} {} {} has no area", t[0], t[1], t[2]);
     pore_area[k] = 0.5 * A2;
+    // the node sits at the circumcentre, where the two-point fluxes are consistent
     double bx, by, cx, cy;
     geom.delta(t[0], t[1], bx, by);
     geom.delta(t[0], t[2], cx, cy);
-    pore_cx[k] = geom.x[t[0]] + (bx + cx) / 3.0;
-    pore_cy[k] = geom.y[t[0]] + (by + cy) / 3.0;
+    const double D = 2.0 * (bx * cy - by * cx);
+    pore_cx[k] = geom.x[t[0]] + (cy * (bx * bx + by * by) - by * (cx * cx + cy * cy)) / D;
+    pore_cy[k] = geom.y[t[0]] + (bx * (cx * cx + cy * cy) - cx * (bx * bx + by * by)) / D;
   }
 
   make_throats();
@@ -687,25 +689,32 @@ void FixHFRACFlow::gradient_samples()
   for (tagint t = 1; t <= ntag; t++) {
     const int lo = sample_ptr[t], hi = sample_ptr[t + 1];
     if (hi == lo) continue;
-    Eigen::Matrix3d M = Eigen::Matrix3d::Zero();
-    double scale = 0.0;
+    // least-squares plane p = a + g . (x - x_disc); it needs samples spread in both directions
+    // (centred second moments within a factor 100), otherwise the gradient is taken along the
+    // direction of spread only, and with a single sample it is zero
+    const int ns = hi - lo;
+    Eigen::Vector2d mean = Eigen::Vector2d::Zero();
     for (int k = lo; k < hi; k++) {
-      const Eigen::Vector3d w(1.0, all[k].dx, all[k].dy);
-      M += w * w.transpose();
-      scale += all[k].dx * all[k].dx + all[k].dy * all[k].dy;
+      mean += Eigen::Vector2d(all[k].dx, all[k].dy) / ns;
       sample_node[k] = all[k].node;
     }
-    // a plane needs three samples not on one line; otherwise the mean and no gradient
-    Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(M);
-    const bool plane =
-        (hi - lo) >= 3 && es.eigenvalues()[0] > 1e-8 * std::max(scale, 1e-300) / (hi - lo);
-    Eigen::Matrix3d Minv = plane ? Eigen::Matrix3d(M.inverse()) : Eigen::Matrix3d::Zero();
+    Eigen::Matrix2d C = Eigen::Matrix2d::Zero();
     for (int k = lo; k < hi; k++) {
-      if (plane) {
-        const Eigen::Vector3d w = Minv * Eigen::Vector3d(1.0, all[k].dx, all[k].dy);
-        for (int c = 0; c < 3; c++) sample_w[3 * k + c] = w[c];
-      } else
-        sample_w[3 * k] = 1.0 / (hi - lo);
+      const Eigen::Vector2d d = Eigen::Vector2d(all[k].dx, all[k].dy) - mean;
+      C += d * d.transpose();
+    }
+    Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> es(C);
+    const Eigen::Vector2d ev = es.eigenvalues();
+    Eigen::Matrix2d Cpinv = Eigen::Matrix2d::Zero();
+    for (int e = 0; e < 2; e++)
+      if (ev[e] > 1e-2 * ev[1] && ev[e] > 0.0)
+        Cpinv += es.eigenvectors().col(e) * es.eigenvectors().col(e).transpose() / ev[e];
+    // centred fit: g = C^+ sum (d_k - mean) p_k; value at the disc a = mean p - g . mean
+    for (int k = lo; k < hi; k++) {
+      const Eigen::Vector2d g = Cpinv * (Eigen::Vector2d(all[k].dx, all[k].dy) - mean);
+      sample_w[3 * k] = 1.0 / ns - g.dot(mean);
+      sample_w[3 * k + 1] = g[0];
+      sample_w[3 * k + 2] = g[1];
     }
   }
 }
@@ -1014,7 +1023,9 @@ void FixHFRACFlow::post_force(int)
         for (int c = 0; c < 3; c++) g[c] += sample_w[3 * k + c] * v;
       }
     for (int c = 0; c < 3; c++) peratom[i][c] = g[c];
-    if (forceflag && (atom->mask[i] & groupbit)) {
+    // a disc that has lost all its bonds is a loose grain: the skeleton no longer carries a
+    // seepage force on it, and a quasi-static relaxation would have no equilibrium for it
+    if (forceflag && (atom->mask[i] & groupbit) && atom->nspecial[i][0] > 0) {
       const double area = MY_PI * radius[i] * radius[i];
       f[i][0] -= g[1] * area;
       f[i][1] -= g[2] * area;

@@ -1,0 +1,334 @@
+#!/usr/bin/env python3
+"""Verification of fix hfrac/flow against closed-form solutions (issue 4). Each case writes
+its inputs and outputs to OUT/<case>/ and returns its measured errors; the command line writes
+them all to OUT/verify.json (keys: see README.md).
+
+  ./hfrac python examples/flow/verify.py [--out DIR] [--cases theis erfc cubic balance contrast ranks]
+
+The unit tests (unittest/test_flow.py) run the same cases and assert the tolerances.
+"""
+import argparse
+import json
+import math
+import os
+import subprocess
+import sys
+import time
+
+import numpy as np
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+TOP = os.path.dirname(os.path.dirname(HERE))
+sys.path.insert(0, os.path.join(TOP, "python"))
+
+from hfrac import triangular_lattice, write_data  # noqa: E402
+from hfrac.packing import pack, write_triangles  # noqa: E402
+
+BOND_COEFF = ("bond_coeff * kn 1.0 0.1 ratio 0.2 epsc 0.003 0.0003 phic 0.005 0.0005 Phi 0.5 "
+              "seed 4242")
+
+
+def header(data, newton="on on"):
+    return f"""dimension 2
+units lj
+atom_style bpm/sphere
+boundary f f p
+newton {newton}
+comm_modify vel yes cutoff 4.5
+special_bonds lj 0 1 1 coul 1 1 1
+bond_style hfrac/beam
+pair_style hfrac/contact
+read_data {data}
+pair_coeff * * 1.0
+{BOND_COEFF}
+"""
+
+
+def run(workdir, text, np_=1):
+    """Run lmp on an input text in workdir; returns the wall time."""
+    os.makedirs(workdir, exist_ok=True)
+    with open(os.path.join(workdir, "in.flow"), "w") as f:
+        f.write(text)
+    cmd = ["lmp", "-in", "in.flow", "-log", "log.lammps", "-screen", "none", "-nocite"]
+    if np_ > 1:
+        cmd = ["mpirun", "-np", str(np_), "--oversubscribe"] + cmd
+    env = {k: v for k, v in os.environ.items()
+           if k.startswith("OMPI_ALLOW") or k == "OMPI_MCA_rmaps_base_oversubscribe"
+           or not k.startswith(("OMPI_", "PMIX_", "PRTE_", "OPAL_"))}
+    t = time.perf_counter()
+    p = subprocess.run(cmd, cwd=workdir, capture_output=True, text=True, env=env)
+    if p.returncode != 0:
+        log = open(os.path.join(workdir, "log.lammps")).read() if os.path.exists(
+            os.path.join(workdir, "log.lammps")) else ""
+        raise RuntimeError(f"lmp failed in {workdir}:\n{log[-2000:]}\n{p.stdout[-1000:]}{p.stderr[-1000:]}")
+    return time.perf_counter() - t
+
+
+def pores(path):
+    """A pore dump: columns x y p area (nodes at the circumcentres)."""
+    return np.loadtxt(path, comments="#")
+
+
+def printed(path):
+    """Rows of a fix print file."""
+    return np.atleast_2d(np.loadtxt(path, comments="#"))
+
+
+def e1(x):
+    from scipy.special import exp1
+    return exp1(x)
+
+
+def packing(workdir, width, height, seed, holes=()):
+    os.makedirs(workdir, exist_ok=True)
+    net = pack(width, height, seed=seed, holes=holes)
+    data = os.path.join(workdir, "disc.data")
+    write_data(data, net)
+    write_triangles(data + ".triangles", net)
+    return net, data
+
+
+# ---------------------------------------------------------------------------------------------
+
+
+def theis(out, np_=1, seed=1, dt=0.01, tol=1e-10, size=100.0):
+    """Line source in intact rock: pressure at radii 5, 10, 15 and times 2.5, 5, 10 against
+    dp = q / (4 pi lambda) E1(r^2 n / (4 lambda t)); error = |mean p - mean exact| / mean exact
+    over the pores within 0.5 of each radius."""
+    wd = os.path.join(out, "theis" if np_ == 1 else f"theis_np{np_}")
+    lam, n, q = 1.0, 0.1, 1.0
+    net, data = packing(wd, size, size, seed)
+    c = 0.5 * size
+    times = (2.5, 5.0, 10.0)
+    steps = [int(round(t / dt)) for t in times]
+    text = header(data) + f"""timestep {dt}
+fix flow all hfrac/flow lambda {lam} porosity {n} tol {tol} source {c} {c} {q} &
+    pores disc.data.triangles dump {steps[0]} pores
+run {steps[-1]}
+"""
+    wall = run(wd, text, np_)
+    res = {"wall_s": wall, "dt": dt, "pores": None, "errors": {}}
+    worst = 0.0
+    for t, s in zip(times, steps):
+        if s % steps[0]:
+            continue
+        P = pores(os.path.join(wd, f"pores.{s}.pores"))
+        res["pores"] = len(P)
+        r = np.hypot(P[:, 0] - c, P[:, 1] - c)
+        for R in (5.0, 10.0, 15.0):
+            m = np.abs(r - R) < 0.5
+            exact = q / (4 * math.pi * lam) * e1(r[m] ** 2 * n / (4 * lam * t))
+            err = abs(P[m, 2].mean() - exact.mean()) / exact.mean()
+            res["errors"][f"r{R:g}_t{t:g}"] = err
+            worst = max(worst, err)
+    res["max_error"] = worst
+    return res
+
+
+def erfc(out, seed=2, dt=0.01, tol=1e-10):
+    """1D diffusion from a fixed-pressure edge: p = erfc(x / (2 sqrt(D t))), D = lambda / n, at
+    t = 1, 4, 10; error = max over bins 1 wide in x of |mean p - mean exact| over the pores of the
+    bin (the edge pressure is 1); single pores scatter more (pointwise_error), as the pressure
+    of a random lattice does."""
+    from scipy.special import erfc as erfc_
+    wd = os.path.join(out, "erfc")
+    lam, n = 1.0, 0.1
+    net, data = packing(wd, 100.0, 20.0, seed)
+    # the edge: midpoints of the boundary edges with x < 1
+    tri = net.triangles
+    e = np.sort(np.concatenate([tri[:, [0, 1]], tri[:, [1, 2]], tri[:, [0, 2]]]), axis=1)
+    u, cnt = np.unique(e, axis=0, return_counts=True)
+    mid = 0.5 * (net.xy[u[cnt == 1, 0]] + net.xy[u[cnt == 1, 1]])
+    x0 = mid[mid[:, 0] < 1.0, 0].mean()
+    times = (1.0, 4.0, 10.0)
+    steps = [int(round(t / dt)) for t in times]
+    text = header(data) + f"""timestep {dt}
+region left block INF 1 INF INF INF INF
+fix flow all hfrac/flow lambda {lam} porosity {n} tol {tol} boundary left pressure 1.0 &
+    pores disc.data.triangles dump {steps[0]} pores
+run {steps[-1]}
+"""
+    wall = run(wd, text)
+    res = {"wall_s": wall, "dt": dt, "errors": {}}
+    for t, s in zip(times, steps):
+        P = pores(os.path.join(wd, f"pores.{s}.pores"))
+        exact = erfc_(np.maximum(P[:, 0] - x0, 0.0) / (2 * math.sqrt(lam / n * t)))
+        bins = np.floor(P[:, 0]).astype(int)
+        err = [abs(P[bins == k, 2].mean() - exact[bins == k].mean()) for k in np.unique(bins)]
+        res["errors"][f"t{t:g}"] = float(max(err))
+        res["pointwise_error"] = max(res.get("pointwise_error", 0.0), float(np.abs(P[:, 2] - exact).max()))
+    res["max_error"] = max(res["errors"].values())
+    return res
+
+
+def channel(workdir, nx=40, ny=8):
+    """A triangular lattice with the bonds between rows ny/2 - 1 and ny/2 broken."""
+    os.makedirs(workdir, exist_ok=True)
+    net = triangular_lattice(nx, ny, periodic=(False, False))
+    row = np.round(net.xy[:, 1] / (math.sqrt(3) / 2)).astype(int)
+    j0 = ny // 2 - 1
+    b = net.bonds
+    cut = ((row[b[:, 0]] == j0) & (row[b[:, 1]] == j0 + 1)) | ((row[b[:, 1]] == j0) & (row[b[:, 0]] == j0 + 1))
+    # the pores: every 3-cycle of the full lattice
+    adj = [set() for _ in range(net.n)]
+    for i, j in b:
+        adj[i].add(j)
+        adj[j].add(i)
+    net.triangles = np.array(sorted({tuple(sorted((i, j, k))) for i in range(net.n) for j in adj[i]
+                                     for k in adj[i] & adj[j]}))
+    write_triangles(os.path.join(workdir, "disc.data.triangles"), net)
+    net.bonds = b[~cut]
+    data = os.path.join(workdir, "disc.data")
+    write_data(data, net)
+    return net, data, int(cut.sum())
+
+
+def cubic(out, nx=40, ny=8, b=0.05, tol=1e-12):
+    """One open channel (a row of broken bonds, aperture b) between pressures 1 and 0: flow rate
+    against the cubic law Q = b^3 / 12 * dp / L, L = the channel's length through the lattice
+    (2 (nx - 1) / sqrt(3) on a unit triangular lattice: nodes at the circumcentres zigzag
+    across the crack). lambda = kmatrix = 1e-12 makes the matrix flow negligible."""
+    wd = os.path.join(out, "cubic")
+    net, data, ncut = channel(wd, nx, ny)
+    xmax = net.xy[:, 0].max()
+    text = header(data) + f"""timestep 1e15
+region left block INF 0.4 INF INF INF INF
+region right block {xmax - 0.4} INF INF INF INF INF
+fix flow all hfrac/flow lambda 1e-12 kmatrix 1e-12 porosity 0.1 aperture {b} tol {tol} &
+    boundary left pressure 1.0 boundary right pressure 0.0 pores disc.data.triangles
+variable qin equal f_flow[15]
+variable qout equal -f_flow[17]
+fix out all print 1 "${{qin}} ${{qout}}" file flow.txt screen no
+run 1
+"""
+    wall = run(wd, text)
+    qin, qout = printed(os.path.join(wd, "flow.txt"))[-1]
+    length = 2 * (nx - 1) / math.sqrt(3)
+    exact = b ** 3 / 12 / length
+    return {"wall_s": wall, "broken": ncut, "q_in": qin, "q_out": qout, "q_cubic": exact,
+            "error": abs(qout - exact) / exact, "in_out": abs(qin - qout) / exact}
+
+
+def balance_input(data, steps, q=1.5e-4, lam=1e-3, fstore=0.03, strain=2e-3, extra=""):
+    """Injection at a rate into a wellbore (a hole of radius 2) in a 30 x 30 sample, confined by
+    moving its rim inwards (strain) after the stress-free state is taken; the sample fractures.
+    fstore 0.03 = 1 / (c_T E) for water in a rock of E = 30 GPa. Prints the per-step mass-balance
+    error and the broken-bond count."""
+    d = 15.0 * strain
+    return header(data) + f"""timestep 1.0
+region well sphere 15 15 0 3.0 side in
+region outer block 1.0 29.0 1.0 29.0 INF INF side out
+group rim region outer
+group mobile subtract all rim
+fix flow all hfrac/flow lambda {lam} porosity 0.1 kmatrix 1e-6 aperture 1e-4 fstore {fstore} &
+    boundary well rate {q} pores disc.data.triangles resolve yes {extra}
+run 0
+displace_atoms rim ramp x {d} {-d} x 0 30 units box
+displace_atoms rim ramp y {d} {-d} y 0 30 units box
+fix qs mobile hfrac/relax tol 1e-8 maxiter 30 log breaks.txt
+variable err equal f_flow[7]
+variable nb equal f_flow[10]
+variable pw equal f_flow[2]
+fix out all print 1 "${{pw}} ${{err}} ${{nb}} $(f_flow[3]) $(f_flow[4]) $(f_flow[5])" file balance.txt screen no
+thermo_style custom step f_flow[1] f_flow[2] f_flow[3] f_flow[4] f_flow[5] f_flow[7] f_flow[8] f_qs[1] f_flow[10]
+thermo 1
+run {steps}
+"""
+
+
+def balance(out, steps=30, np_=1, seed=3, name="balance"):
+    """Mass balance on a case that fractures, fracture storage on: injected - outflow = matrix +
+    fracture storage, per step (relative to the largest term of that step)."""
+    wd = os.path.join(out, name)
+    net, data = packing(wd, 30.0, 30.0, seed, holes=[("circle", 15.0, 15.0, 2.0)])
+    wall = run(wd, balance_input(data, steps), np_)
+    rows = printed(os.path.join(wd, "balance.txt"))
+    breaks = open(os.path.join(wd, "breaks.txt")).read().splitlines()[1:]
+    return {"wall_s": wall, "max_step_error": float(rows[:, 1].max()), "broken": int(rows[-1, 2]),
+            "p_well_max": float(rows[:, 0].max()), "breaks": [" ".join(l.split()[:3]) for l in breaks]}
+
+
+def contrast(out, tol=1e-12):
+    """Fracture/matrix conductance ratios 1e0 .. 1e14 and time steps 1e-3 .. 1e3 on a small
+    lattice with an open channel, fixed pressures 1 and 0 and initial pressure 0.5: pressures
+    finite, inside [0, 1] (discrete maximum principle), and equal to a direct solve (Eigen, of the
+    same system) within 10 * cond * tol, cond the condition number of the scaled matrix."""
+    wd = os.path.join(out, "contrast")
+    net, data, _ = channel(wd, 12, 6)
+    xmax = net.xy[:, 0].max()
+    b, lam = 0.01, 1.0
+    cases = []
+    for ratio_exp in range(0, 15, 2):
+        # T_f / T_m = b^3 / (12 kmatrix w) with w = 1
+        k0 = b ** 3 / 12 / 10.0 ** ratio_exp
+        for dt_exp in range(-3, 4):
+            cases.append((ratio_exp, dt_exp, k0))
+    lines = []
+    for ratio_exp, dt_exp, k0 in cases:
+        lines.append(f"""clear
+{header(data)}timestep 1e{dt_exp}
+region left block INF 0.4 INF INF INF INF
+region right block {xmax - 0.4} INF INF INF INF INF
+fix flow all hfrac/flow lambda {lam} kmatrix {k0:.6e} porosity 0.1 aperture {b} tol {tol} p0 0.5 &
+    boundary left pressure 1.0 boundary right pressure 0.0 pores disc.data.triangles verify yes &
+    dump 1 c{ratio_exp}_{dt_exp}
+fix out all print 1 "{ratio_exp} {dt_exp} $(f_flow[12]) $(f_flow[13]) $(f_flow[8]) $(f_flow[9])" append contrast.txt screen no
+run 1
+""")
+    if os.path.exists(os.path.join(wd, "contrast.txt")):
+        os.remove(os.path.join(wd, "contrast.txt"))
+    wall = run(wd, "\n".join(lines))
+    rows = printed(os.path.join(wd, "contrast.txt"))
+    res = {"wall_s": wall, "cases": []}
+    for r in rows[rows[:, 3] > 0]:    # fix print also writes a row at the setup of each run
+        P = pores(os.path.join(wd, f"c{int(r[0])}_{int(r[1])}.1.pores"))[:, 2]
+        res["cases"].append({"ratio_exp": int(r[0]), "dt_exp": int(r[1]), "diff_direct": r[2],
+                             "cond": r[3], "iterations": int(r[4]), "relres": r[5],
+                             "p_min": float(P.min()), "p_max": float(P.max()),
+                             "finite": bool(np.isfinite(P).all())})
+    res["max_diff_direct"] = max(c["diff_direct"] for c in res["cases"])
+    res["max_cond"] = max(c["cond"] for c in res["cases"])
+    res["tol"] = tol
+    return res
+
+
+def ranks(out, nps=(1, 2, 4)):
+    """hypre solutions for 1, 2 and 4 ranks (Theis case, smaller): largest pressure difference
+    relative to the largest pressure."""
+    runs = {}
+    for np_ in nps:
+        wd = os.path.join(out, f"ranks_np{np_}")
+        net, data = packing(wd, 40.0, 40.0, 5)
+        text = header(data) + """timestep 0.05
+fix flow all hfrac/flow lambda 1 porosity 0.1 tol 1e-12 source 20 20 1.0 &
+    pores disc.data.triangles dump 20 pores
+run 20
+"""
+        run(wd, text, np_)
+        runs[np_] = pores(os.path.join(wd, "pores.20.pores"))[:, 2]
+    ref = runs[nps[0]]
+    return {"max_rel_diff": {str(k): float(np.abs(v - ref).max() / np.abs(ref).max())
+                             for k, v in runs.items()}}
+
+
+CASES = {"theis": theis, "erfc": erfc, "cubic": cubic, "balance": balance, "contrast": contrast,
+         "ranks": ranks}
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--out", default=os.path.join(os.getcwd(), "flow_verify"))
+    ap.add_argument("--cases", nargs="+", default=list(CASES), choices=list(CASES))
+    a = ap.parse_args(argv)
+    os.makedirs(a.out, exist_ok=True)
+    res = {}
+    for name in a.cases:
+        res[name] = CASES[name](a.out)
+        summary = {k: v for k, v in res[name].items() if not isinstance(v, (list, dict))}
+        print(name, json.dumps(summary))
+    with open(os.path.join(a.out, "verify.json"), "w") as f:
+        json.dump(res, f, indent=1)
+
+
+if __name__ == "__main__":
+    main()
