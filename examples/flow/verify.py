@@ -103,7 +103,7 @@ def theis(out, np_=1, seed=1, dt=0.01, tol=1e-10, size=100.0):
     steps = [int(round(t / dt)) for t in times]
     text = header(data) + f"""timestep {dt}
 fix flow all hfrac/flow lambda {lam} porosity {n} tol {tol} source {c} {c} {q} &
-    pores disc.data.triangles dump {steps[0]} pores
+    pores {data}.triangles dump {steps[0]} pores
 run {steps[-1]}
 """
     wall = run(wd, text, np_)
@@ -145,7 +145,7 @@ def erfc(out, seed=2, dt=0.01, tol=1e-10):
     text = header(data) + f"""timestep {dt}
 region left block INF 1 INF INF INF INF
 fix flow all hfrac/flow lambda {lam} porosity {n} tol {tol} boundary left pressure 1.0 &
-    pores disc.data.triangles dump {steps[0]} pores
+    pores {data}.triangles dump {steps[0]} pores
 run {steps[-1]}
 """
     wall = run(wd, text)
@@ -195,7 +195,7 @@ def cubic(out, nx=40, ny=8, b=0.05, tol=1e-12):
 region left block INF 0.4 INF INF INF INF
 region right block {xmax - 0.4} INF INF INF INF INF
 fix flow all hfrac/flow lambda 1e-12 kmatrix 1e-12 porosity 0.1 aperture {b} tol {tol} &
-    boundary left pressure 1.0 boundary right pressure 0.0 pores disc.data.triangles
+    boundary left pressure 1.0 boundary right pressure 0.0 pores {data}.triangles
 variable qin equal f_flow[15]
 variable qout equal -f_flow[17]
 fix out all print 1 "${{qin}} ${{qout}}" file flow.txt screen no
@@ -220,8 +220,8 @@ region well sphere 15 15 0 3.0 side in
 region outer block 1.0 29.0 1.0 29.0 INF INF side out
 group rim region outer
 group mobile subtract all rim
-fix flow all hfrac/flow lambda {lam} porosity 0.1 kmatrix 1e-6 aperture 1e-4 fstore {fstore} &
-    boundary well rate {q} pores disc.data.triangles resolve yes {extra}
+fix flow all hfrac/flow lambda {lam} porosity 0.1 kmatrix 1e-6 aperture 1e-4 fstore {fstore} tol 1e-12 &
+    boundary well rate {q} pores {data}.triangles resolve yes {extra}
 run 0
 displace_atoms rim ramp x {d} {-d} x 0 30 units box
 displace_atoms rim ramp y {d} {-d} y 0 30 units box
@@ -270,7 +270,7 @@ def contrast(out, tol=1e-12):
 region left block INF 0.4 INF INF INF INF
 region right block {xmax - 0.4} INF INF INF INF INF
 fix flow all hfrac/flow lambda {lam} kmatrix {k0:.6e} porosity 0.1 aperture {b} tol {tol} p0 0.5 &
-    boundary left pressure 1.0 boundary right pressure 0.0 pores disc.data.triangles verify yes &
+    boundary left pressure 1.0 boundary right pressure 0.0 pores {data}.triangles verify yes &
     dump 1 c{ratio_exp}_{dt_exp}
 fix out all print 1 "{ratio_exp} {dt_exp} $(f_flow[12]) $(f_flow[13]) $(f_flow[8]) $(f_flow[9])" append contrast.txt screen no
 run 1
@@ -299,9 +299,9 @@ def ranks(out, nps=(1, 2, 4)):
     for np_ in nps:
         wd = os.path.join(out, f"ranks_np{np_}")
         net, data = packing(wd, 40.0, 40.0, 5)
-        text = header(data) + """timestep 0.05
+        text = header(data) + f"""timestep 0.05
 fix flow all hfrac/flow lambda 1 porosity 0.1 tol 1e-12 source 20 20 1.0 &
-    pores disc.data.triangles dump 20 pores
+    pores {data}.triangles dump 20 pores
 run 20
 """
         run(wd, text, np_)

@@ -1108,9 +1108,9 @@ void FixHFRACFlow::write_restart(FILE *fp)
   for (auto &t : pore_atoms)
     for (tagint a : t) buf.push_back((double) a);
   buf.insert(buf.end(), p.begin(), p.end());
-  int n = buf.size();
-  fwrite(&n, sizeof(int), 1, fp);
-  fwrite(buf.data(), sizeof(double), n, fp);
+  int bytes = buf.size() * sizeof(double);
+  fwrite(&bytes, sizeof(int), 1, fp);
+  fwrite(buf.data(), sizeof(double), buf.size(), fp);
 }
 
 void FixHFRACFlow::restart(char *buf)

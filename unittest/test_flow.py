@@ -1,0 +1,153 @@
+"""fix hfrac/flow: verification against closed-form solutions (examples/flow/verify.py), the
+coupled loop, forces, restart and errors."""
+import math
+import os
+import sys
+
+import numpy as np
+import pytest
+
+from conftest import TOP, header, lammps_error, read_dump_atoms, run_lmp
+
+sys.path.insert(0, os.path.join(TOP, "examples", "flow"))
+import verify  # noqa: E402
+
+
+def test_theis(tmp):
+    # pressure at radii 5-15 and times 2.5-10 against the line source, annulus means
+    r = verify.theis(str(tmp), dt=0.02)
+    assert r["pores"] > 20000
+    assert r["max_error"] < 0.03, r["errors"]
+
+
+def test_erfc(tmp):
+    r = verify.erfc(str(tmp))
+    assert r["max_error"] < 0.03, r["errors"]
+
+
+def test_cubic_law(tmp):
+    r = verify.cubic(str(tmp))
+    assert r["broken"] == 79
+    assert r["error"] < 0.01, r
+    # steady state: what enters leaves
+    assert r["in_out"] < 1e-4, r
+
+
+def test_mass_balance_while_fracturing(tmp):
+    r = verify.balance(str(tmp))
+    assert r["broken"] >= 10, r    # the well fractures
+    assert r["max_step_error"] < 1e-8, r
+
+
+def test_contrast_and_time_step_extremes(tmp):
+    r = verify.contrast(str(tmp))
+    assert len(r["cases"]) == 8 * 7
+    for c in r["cases"]:
+        bound = 10 * c["cond"] * r["tol"]    # forward error of a solve to relative residual tol
+        assert c["finite"], c
+        # discrete maximum principle: boundaries at 0 and 1, initial 0.5
+        assert c["p_min"] >= -bound and c["p_max"] <= 1 + bound, c
+        assert c["diff_direct"] <= max(bound, 1e-14), c
+
+
+def test_ranks_same_pressures(tmp):
+    r = verify.ranks(str(tmp))
+    # tol 1e-12 on systems of condition ~1e2: solutions agree to ~1e-10
+    for np_, d in r["max_rel_diff"].items():
+        assert d < 1e-9, (np_, d)
+
+
+def test_coupled_break_sequence_ranks(tmp):
+    # 26 steps: at step 27 a disc of this sample loses its last bond, and a loose disc has no
+    # stiffness, so where the relaxation leaves it depends on round-off (a known limitation)
+    seqs = {}
+    for np_ in (1, 2, 4):
+        r = verify.balance(str(tmp), steps=26, np_=np_, name=f"balance_np{np_}")
+        seqs[np_] = r["breaks"]
+        assert r["max_step_error"] < 1e-8
+    assert len(seqs[1]) >= 10
+    assert seqs[2] == seqs[1] and seqs[4] == seqs[1]
+
+
+def test_pressure_force_linear_field(tmp):
+    # steady linear pressure between x = 0 (p = 1) and x = 60 (p = 0): interior discs see
+    # grad p = -1/L and the force -grad p * pi r^2
+    net, data = verify.packing(str(tmp), 60.0, 20.0, 7)
+    xmax = net.xy[:, 0].max()
+    text = verify.header(data) + f"""timestep 1e12
+region left block INF 1 INF INF INF INF
+region right block {xmax - 1} INF INF INF INF INF
+fix flow all hfrac/flow lambda 1 porosity 0.1 tol 1e-12 pores disc.data.triangles &
+    boundary left pressure 1 boundary right pressure 0
+dump d all custom 1 d.dump id x y radius fx fy f_flow[1] f_flow[2] f_flow[3]
+dump_modify d sort id format float %.17g
+run 1
+"""
+    verify.run(str(tmp), text)
+    a = read_dump_atoms(tmp / "d.dump")
+    # the effective edges: the boundary-edge midpoints, about one radius in
+    inner = (a[:, 1] > 10) & (a[:, 1] < xmax - 10) & (a[:, 2] > 3) & (a[:, 2] < 17)
+    x0 = a[a[:, 1] < 1, 1].mean()
+    x1 = a[a[:, 1] > xmax - 1, 1].mean()
+    g = -1.0 / (x1 - x0)
+    # on average exact; single discs scatter with the random lattice (measured: median 1.8 %,
+    # 95th percentile 7 %, largest 39 % of 693 discs)
+    err = np.abs(a[inner, 7] / g - 1)
+    assert abs(a[inner, 7].mean() / g - 1) < 0.01
+    assert np.median(err) < 0.03 and np.percentile(err, 95) < 0.1
+    assert abs(a[inner, 8].mean()) < 0.01 * abs(g)
+    area = math.pi * a[:, 3] ** 2
+    assert np.allclose(a[:, 4], -a[:, 7] * area, rtol=1e-12, atol=1e-15)
+    assert np.allclose(a[:, 5], -a[:, 8] * area, rtol=1e-12, atol=1e-15)
+
+
+def test_restart_continues(tmp):
+    net, data = verify.packing(str(tmp), 30.0, 30.0, 4)
+    flow = ("fix flow all hfrac/flow lambda 1 porosity 0.1 tol 1e-12 source 15 15 1.0 "
+            f"pores {data}.triangles")
+    verify.run(str(tmp / "a"), verify.header(data) + f"timestep 0.1\n{flow} dump 10 p\nrun 10\n")
+    verify.run(str(tmp / "b"), verify.header(data) + f"timestep 0.1\n{flow}\nrun 5\nwrite_restart r.restart\n")
+    restart = f"read_restart r.restart\ncomm_modify vel yes cutoff 4.5\ntimestep 0.1\n{flow} dump 10 p\nrun 5\n"
+    verify.run(str(tmp / "b"), restart)
+    pa = np.loadtxt(tmp / "a" / "p.10.pores")
+    pb = np.loadtxt(tmp / "b" / "p.10.pores")
+    assert np.abs(pa[:, 2] - pb[:, 2]).max() < 1e-9 * np.abs(pa[:, 2]).max()
+
+
+def test_pores_from_bonds_match_file(tmp):
+    net, data = verify.packing(str(tmp), 30.0, 30.0, 6)
+    common = verify.header(data) + "timestep 0.1\n"
+    for name, extra in (("file", f"pores {data}.triangles"), ("bonds", "")):
+        verify.run(str(tmp / name), common + f"fix flow all hfrac/flow tol 1e-12 source 15 15 1 {extra} dump 5 p\nrun 5\n")
+    a = np.loadtxt(tmp / "file" / "p.5.pores")
+    b = np.loadtxt(tmp / "bonds" / "p.5.pores")
+    assert len(a) == len(b) == len(net.triangles)
+    ka = np.lexsort(a[:, :2].T)
+    kb = np.lexsort(b[:, :2].T)
+    assert np.allclose(a[ka], b[kb], rtol=1e-8, atol=1e-14)
+
+
+@pytest.mark.parametrize("line,message", [
+    ("fix f all hfrac/flow lambda -1", "lambda must be > 0"),
+    ("fix f all hfrac/flow tol 2", "tol must be < 1"),
+    ("fix f all hfrac/flow solver lu", "Unknown fix hfrac/flow solver lu"),
+    ("fix f all hfrac/flow boundary nowhere pressure 1\nrun 0", "region nowhere does not exist"),
+    ("fix f all hfrac/flow boundary r flux 1", "needs pressure or rate"),
+    ("fix f all hfrac/flow bogus 1", "Unknown fix hfrac/flow keyword bogus"),
+    ("fix f all hfrac/flow pores missing.txt\nrun 0", "Cannot open fix hfrac/flow pores file"),
+    ("region far block 100 200 100 200 INF INF\nfix f all hfrac/flow boundary far rate 1\nrun 0",
+     "contains no boundary edge"),
+    ("fix f all hfrac/flow aperture", "Illegal fix hfrac/flow aperture command: missing argument"),
+])
+def test_errors(tmp, line, message):
+    net, data = verify.packing(str(tmp), 10.0, 10.0, 1)
+    err = lammps_error(verify.header(data) + "region r block INF 1 INF INF INF INF\n" + line + "\n", tmp)
+    assert message in err, err
+
+
+def test_requires_beam_bonds(tmp):
+    net, data = verify.packing(str(tmp), 10.0, 10.0, 1)
+    text = header(data, bond_style="zero", bond_coeff="bond_coeff *") + \
+        "fix f all hfrac/flow\nrun 0\n"
+    err = lammps_error(text, tmp)
+    assert "requires bond_style hfrac/beam" in err, err
