@@ -84,7 +84,7 @@ FixHFRACFlow::FixHFRACFlow(LAMMPS *_lmp, int narg, char **arg) :
     time_start(0.0), verify_err(0.0), verify_cond(0.0),
     have_vf(false), tot{0, 0, 0, 0}, tot_start{0, 0, 0, 0}, step_error(0.0), last_relres(0.0),
     last_iter(0), nsetup(0), changed_since_setup(0), setup_iter(0), nsolve(0), step_open(false),
-    dt_setup(0.0), ilower(0), iupper(-1), nmax_atom(0), peratom(nullptr)
+    dt_setup(0.0), time_assemble(0.0), time_gather(0.0), ilower(0), iupper(-1), nmax_atom(0), peratom(nullptr)
 {
   lambda = 1.0;
   porosity = 0.1;
@@ -749,6 +749,7 @@ void FixHFRACFlow::partition()
   ilower = start[comm->me];
   iupper = ilower + count[comm->me] - 1;
   solver.reset(make_linear_solver(world, ilower, iupper, method, tol, maxiter));
+  time_assemble = time_gather = 0.0;    // post_run reports each run
   changed_since_setup = 1 << 30;    // a new solver needs a setup
 }
 
@@ -835,6 +836,7 @@ void FixHFRACFlow::solve()
 {
   const double dt = update->dt;
   time = time_start + dt;
+  double t0 = MPI_Wtime();
   update_apertures();
 
   std::vector<double> T(nthroats);
@@ -902,6 +904,8 @@ void FixHFRACFlow::solve()
     changed_since_setup = 0;
   }
   solver->set_matrix(rowptr, cols, vals, setup);
+  const double t1 = MPI_Wtime();
+  time_assemble += t1 - t0;
   std::string msg;
   const int err = solver->solve(b, y, last_iter, last_relres, msg);
   if (setup) setup_iter = last_iter;
@@ -914,6 +918,7 @@ void FixHFRACFlow::solve()
                method == LinearSolver::PCG ? "PCG" : "GMRES", update->ntimestep, msg, last_relres,
                last_iter, tol);
   nsolve++;
+  t0 = MPI_Wtime();
 
   // pressures to every rank, in node order
   for (int r = 0; r < nrow; r++) y[r] /= std::sqrt(diag[node_of_row[ilower + r]]);
@@ -959,6 +964,7 @@ void FixHFRACFlow::solve()
       std::max({std::fabs(inj), std::fabs(out), std::fabs(dm), std::fabs(df), 1e-300});
   step_error = std::fabs(inj - out - dm - df) / scale;
 
+  time_gather += MPI_Wtime() - t0;
   if (verify) verify_direct(diag, rhs);
   if (dump_every && update->ntimestep % dump_every == 0) write_dump();
 }
@@ -1031,6 +1037,16 @@ void FixHFRACFlow::post_force(int)
       f[i][1] -= g[2] * area;
     }
   }
+}
+
+void FixHFRACFlow::post_run()
+{
+  double setup = solver ? solver->setup_time : 0.0, solve = solver ? solver->solve_time : 0.0;
+  if (comm->me == 0)
+    utils::logmesg(lmp,
+                   "fix hfrac/flow: {} solves, {} AMG setups in all; this run's wall time in assembly {:.3f} s, "
+                   "AMG setup {:.3f} s, Krylov solve {:.3f} s, gather and volumes {:.3f} s\n",
+                   nsolve, nsetup, time_assemble, setup, solve, time_gather);
 }
 
 double FixHFRACFlow::compute_vector(int n)

@@ -41,6 +41,7 @@ class FixHFRACFlow : public Fix, public HFRACBreakObserver {
   void restart(char *) override;
   double memory_usage() override;
   void bond_broken(tagint lo, tagint hi) override;
+  void post_run() override;
 
  protected:
   // keywords
@@ -93,6 +94,7 @@ class FixHFRACFlow : public Fix, public HFRACBreakObserver {
   double step_error, last_relres;
   int last_iter, nsetup, changed_since_setup, setup_iter, nsolve;
   bool step_open;
+  double time_assemble, time_gather;    // wall time in this run
   double dt_setup;
 
   // parallel layout: each rank owns the pores of its atoms, as contiguous hypre rows

@@ -27,6 +27,7 @@ namespace HFRAC_NS {
     // solves for x (in: the initial guess); returns 0 on success, else fills message
     virtual int solve(const std::vector<double> &rhs, std::vector<double> &x, int &iterations,
                       double &relres, std::string &message) = 0;
+    double setup_time = 0.0, solve_time = 0.0;    // wall time in preconditioner setups, solves
   };
 
   // false when HFRAC was built without hypre; make_linear_solver() then returns nullptr

@@ -80,6 +80,7 @@ class HypreSolver : public LinearSolver {
     HYPRE_IJVectorGetObject(b, (void **) &parb);
     HYPRE_IJVectorGetObject(x, (void **) &parx);
 
+    double t0 = MPI_Wtime();
     if (need_setup) {
       free_solver();
       make_solver();
@@ -89,6 +90,8 @@ class HypreSolver : public LinearSolver {
         HYPRE_ParCSRGMRESSetup(krylov, parA, parb, parx);
       need_setup = false;
     }
+    const double t1 = MPI_Wtime();
+    setup_time += t1 - t0;
     // with a reused preconditioner the Krylov iteration runs on the new matrix and the
     // V-cycle on the hierarchy of the old one
     HYPRE_ClearAllErrors();
@@ -106,6 +109,7 @@ class HypreSolver : public LinearSolver {
     }
     iterations = its;
     relres = res;
+    solve_time += MPI_Wtime() - t1;
     HYPRE_IJVectorGetValues(x, n, rows.data(), sol.data());
     if (err && !HYPRE_CheckError(err, HYPRE_ERROR_CONV)) {
       message = "hypre error code " + std::to_string(err);
