@@ -14,6 +14,7 @@ import json
 import math
 import os
 import re
+import subprocess
 import sys
 import time
 
@@ -41,6 +42,7 @@ def table(rows, cols):
 
 def flow_times(log):
     text = open(log).read()
+    text = text[text.rfind("fix hfrac/flow: "):]    # the last run's line
     m = re.search(r"assembly ([\d.]+) s, AMG setup ([\d.]+) s, Krylov solve ([\d.]+) s, "
                   r"gather and volumes ([\d.]+) s", text)
     setups = int(re.search(r"(\d+) AMG setups", text).group(1))
@@ -79,38 +81,61 @@ run {steps}
 
 
 def well_trace(wd, tol=1e-12, dt=1.0, steps=26):
-    """The fracturing well of examples/flow (verify.balance) over the same physical time."""
-    net, data = verify.packing(wd, 30.0, 30.0, 3, holes=[("circle", 15.0, 15.0, 2.0)])
-    n = int(round(steps / dt))
-    text = verify.balance_input(data, n).replace("tol 1e-12", f"tol {tol}").replace(
-        "timestep 1.0", f"timestep {dt}")
-    wall = verify.run(wd, text)
-    rows = verify.printed(os.path.join(wd, "balance.txt"))
-    t = flow_times(os.path.join(wd, "log.lammps"))
+    """The fracturing well of examples/flow/in.well over the same physical time: the well
+    pressure at whole times, the broken bonds, the wall time and the flow times."""
+    r = verify.balance(os.path.dirname(wd), steps=steps / dt, name=os.path.basename(wd), tol=tol,
+                       dt=dt, timeout=300)
     stride = int(round(1 / dt))
-    return rows[stride - 1::stride, 0], rows[-1, 2], wall, t
+    t = flow_times(os.path.join(wd, "log.lammps"))
+    return np.array(r["p_well"])[stride - 1::stride], r["broken"], r["wall_s"], t
+
+
+WELL_DT_T = 21
+PARTS = ["theis_dt", "theis_resolution", "well_tol", "well_dt"]
 
 
 def error(args):
-    res = {"theis_dt": [], "theis_resolution": [], "well_tol": [], "well_dt": []}
-    for dt in (0.2, 0.1, 0.05, 0.025, 0.0125):
+    # --parts reruns some parts and keeps the others from the last results
+    path = os.path.join(RESULTS, "flow_error.json")
+    res = json.load(open(path)) if os.path.exists(path) else {}
+    for part in args.parts:
+        res[part] = []
+    parts = set(args.parts)
+    for dt in (0.2, 0.1, 0.05, 0.025, 0.0125) if "theis_dt" in parts else ():
         e, w, n = theis_error(os.path.join(OUT, f"theis_dt{dt}"), dt)
         res["theis_dt"].append({"dt": dt, "pores": n, "error": e, "flow_wall_s": w})
-    for scale in (1.5, 1.0, 0.7, 0.5):
+    for scale in (1.5, 1.0, 0.7, 0.5) if "theis_resolution" in parts else ():
         e, w, n = theis_error(os.path.join(OUT, f"theis_res{scale}"), 0.025, scale)
         res["theis_resolution"].append({"radius_scale": scale, "pores": n, "error": e, "flow_wall_s": w})
-    ref, nb_ref, _, _ = well_trace(os.path.join(OUT, "well_ref"), tol=1e-14)
-    for tol in (1e-4, 1e-6, 1e-8, 1e-10, 1e-12):
+    if "well_tol" in parts:
+        ref, nb_ref, _, _ = well_trace(os.path.join(OUT, "well_ref"), tol=1e-14)
+    for tol in (1e-4, 1e-6, 1e-8, 1e-10, 1e-12) if "well_tol" in parts else ():
         p, nb, wall, t = well_trace(os.path.join(OUT, f"well_tol{tol}"), tol=tol)
         res["well_tol"].append({"tol": tol, "error": float(np.abs(p - ref).max() / ref.max()),
                                 "broken": int(nb), "broken_ref": int(nb_ref),
                                 "flow_wall_s": t["assembly"] + t["setup"] + t["solve"] + t["gather"],
                                 "wall_s": wall})
-    ref_dt, nb_dt, _, _ = well_trace(os.path.join(OUT, "well_dt0.125"), dt=0.125)
-    for dt in (1.0, 0.5, 0.25):
-        p, nb, wall, t = well_trace(os.path.join(OUT, f"well_dt{dt}"), dt=dt)
-        res["well_dt"].append({"dt": dt, "error": float(np.abs(p - ref_dt).max() / ref_dt.max()),
-                               "broken": int(nb), "broken_ref": int(nb_dt), "wall_s": wall})
+    # time step: each run against the next finer one, to t = 21 (the fracture's first beams;
+    # later the finer steps break down in an avalanche); a run that does not finish in 300 s
+    # (an unconverged post-breakdown avalanche) is recorded as such
+    traces = {}
+    for dt in (1.0, 0.5, 0.25, 0.125) if "well_dt" in parts else ():
+        try:
+            traces[dt] = well_trace(os.path.join(OUT, f"well_dt{dt}"), dt=dt, steps=WELL_DT_T)
+        except subprocess.TimeoutExpired:
+            traces[dt] = None
+    dts = sorted(traces, reverse=True)
+    for dt, finer in zip(dts, dts[1:]):
+        a, b = traces[dt], traces[finer]
+        row = {"dt": dt, "against_dt": finer, "error": float("nan"), "broken": -1,
+               "broken_finer": -1, "wall_s": float("nan")}
+        if a:
+            row.update(broken=int(a[1]), wall_s=a[2])
+        if b:
+            row["broken_finer"] = int(b[1])
+        if a and b:
+            row["error"] = float(np.abs(a[0] - b[0]).max() / b[0].max())
+        res["well_dt"].append(row)
     md = ["# fix hfrac/flow: pressure error against wall time", "",
           "Made by `./hfrac bench flow error`. Flow wall time = assembly + AMG setup + solve + gather "
           "(from the fix's end-of-run line); wall = the whole run.", "",
@@ -121,8 +146,9 @@ def error(args):
           "## Linear solver tolerance, fracturing well (26 steps) against tol 1e-14", "",
           "error = largest well-pressure difference over the run / largest well pressure.", "",
           table(res["well_tol"], ["tol", "error", "broken", "broken_ref", "flow_wall_s", "wall_s"]), "",
-          "## Time step, fracturing well against dt 0.125 (same physical time)", "",
-          table(res["well_dt"], ["dt", "error", "broken", "broken_ref", "wall_s"]), ""]
+          f"## Time step, fracturing well against the next finer step (same physical time, t = {WELL_DT_T})", "",
+          "nan / -1: the run did not finish within 300 s.", "",
+          table(res["well_dt"], ["dt", "against_dt", "error", "broken", "broken_finer", "wall_s"]), ""]
     return res, md
 
 
@@ -218,6 +244,7 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("what", choices=["error", "perf"])
     ap.add_argument("--sizes", nargs="+", default=["1e4", "1e5", "1e6"])
+    ap.add_argument("--parts", nargs="+", default=PARTS, choices=PARTS, help="error: what to (re)run")
     a = ap.parse_args(argv)
     os.makedirs(OUT, exist_ok=True)
     os.makedirs(RESULTS, exist_ok=True)

@@ -151,3 +151,20 @@ def test_requires_beam_bonds(tmp):
         "fix f all hfrac/flow\nrun 0\n"
     err = lammps_error(text, tmp)
     assert "requires bond_style hfrac/beam" in err, err
+
+
+def test_solver_failure_stops(tmp):
+    net, data = verify.packing(str(tmp), 20.0, 20.0, 1)
+    err = lammps_error(verify.header(data) + "timestep 0.1\n"
+                       "fix f all hfrac/flow source 10 10 1 tol 1e-14 maxiter 1\nrun 1\n", tmp)
+    assert "the PCG solve failed" in err and "after 1 iterations" in err, err
+
+
+def test_gmres_matches_pcg(tmp):
+    net, data = verify.packing(str(tmp), 20.0, 20.0, 2)
+    p = {}
+    for solver in ("pcg", "gmres"):
+        verify.run(str(tmp / solver), verify.header(data) + "timestep 0.1\n"
+                   f"fix f all hfrac/flow source 10 10 1 tol 1e-12 solver {solver} dump 5 p\nrun 5\n")
+        p[solver] = np.loadtxt(tmp / solver / "p.5.pores")[:, 2]
+    assert np.abs(p["pcg"] - p["gmres"]).max() < 1e-9 * np.abs(p["pcg"]).max()

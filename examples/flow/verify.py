@@ -44,8 +44,9 @@ pair_coeff * * 1.0
 """
 
 
-def run(workdir, text, np_=1):
-    """Run lmp on an input text in workdir; returns the wall time."""
+def run(workdir, text, np_=1, timeout=None):
+    """Run lmp on an input text in workdir; returns the wall time (subprocess.TimeoutExpired
+    after timeout seconds)."""
     os.makedirs(workdir, exist_ok=True)
     with open(os.path.join(workdir, "in.flow"), "w") as f:
         f.write(text)
@@ -56,7 +57,7 @@ def run(workdir, text, np_=1):
            if k.startswith("OMPI_ALLOW") or k == "OMPI_MCA_rmaps_base_oversubscribe"
            or not k.startswith(("OMPI_", "PMIX_", "PRTE_", "OPAL_"))}
     t = time.perf_counter()
-    p = subprocess.run(cmd, cwd=workdir, capture_output=True, text=True, env=env)
+    p = subprocess.run(cmd, cwd=workdir, capture_output=True, text=True, env=env, timeout=timeout)
     if p.returncode != 0:
         log = open(os.path.join(workdir, "log.lammps")).read() if os.path.exists(
             os.path.join(workdir, "log.lammps")) else ""
@@ -209,43 +210,19 @@ run 1
             "error": abs(qout - exact) / exact, "in_out": abs(qin - qout) / exact}
 
 
-def balance_input(data, steps, q=1.5e-4, lam=1e-3, fstore=0.03, strain=2e-3, extra=""):
-    """Injection at a rate into a wellbore (a hole of radius 2) in a 30 x 30 sample, confined by
-    moving its rim inwards (strain) after the stress-free state is taken; the sample fractures.
-    fstore 0.03 = 1 / (c_T E) for water in a rock of E = 30 GPa. Prints the per-step mass-balance
-    error and the broken-bond count."""
-    d = 15.0 * strain
-    return header(data) + f"""timestep 1.0
-region well sphere 15 15 0 3.0 side in
-region outer block 1.0 29.0 1.0 29.0 INF INF side out
-group rim region outer
-group mobile subtract all rim
-fix flow all hfrac/flow lambda {lam} porosity 0.1 kmatrix 1e-6 aperture 1e-4 fstore {fstore} tol 1e-12 &
-    boundary well rate {q} pores {data}.triangles resolve yes {extra}
-run 0
-displace_atoms rim ramp x {d} {-d} x 0 30 units box
-displace_atoms rim ramp y {d} {-d} y 0 30 units box
-fix qs mobile hfrac/relax tol 1e-8 maxiter 30 log breaks.txt
-variable err equal f_flow[7]
-variable nb equal f_flow[10]
-variable pw equal f_flow[2]
-fix out all print 1 "${{pw}} ${{err}} ${{nb}} $(f_flow[3]) $(f_flow[4]) $(f_flow[5])" file balance.txt screen no
-thermo_style custom step f_flow[1] f_flow[2] f_flow[3] f_flow[4] f_flow[5] f_flow[7] f_flow[8] f_qs[1] f_flow[10]
-thermo 1
-run {steps}
-"""
-
-
-def balance(out, steps=30, np_=1, seed=3, name="balance"):
-    """Mass balance on a case that fractures, fracture storage on: injected - outflow = matrix +
-    fracture storage, per step (relative to the largest term of that step)."""
+def balance(out, steps=30, np_=1, seed=3, name="balance", tol=1e-12, dt=1.0, timeout=None):
+    """The fracturing wellbore of in.well (fracture storage on): injected - outflow = matrix +
+    fracture storage in every step, relative to the largest term of the step."""
     wd = os.path.join(out, name)
     net, data = packing(wd, 30.0, 30.0, seed, holes=[("circle", 15.0, 15.0, 2.0)])
-    wall = run(wd, balance_input(data, steps), np_)
-    rows = printed(os.path.join(wd, "balance.txt"))
+    text = f"variable data index {data}\nvariable steps index {int(round(steps))}\n" \
+        f"variable tol index {tol}\nvariable dt index {dt}\n" + open(os.path.join(HERE, "in.well")).read()
+    wall = run(wd, text, np_, timeout)
+    rows = printed(os.path.join(wd, "balance.txt"))[1:]    # row 0: the setup of the run
     breaks = open(os.path.join(wd, "breaks.txt")).read().splitlines()[1:]
     return {"wall_s": wall, "max_step_error": float(rows[:, 1].max()), "broken": int(rows[-1, 2]),
-            "p_well_max": float(rows[:, 0].max()), "breaks": [" ".join(l.split()[:3]) for l in breaks]}
+            "p_well_max": float(rows[:, 0].max()), "p_well": rows[:, 0].tolist(),
+            "breaks": [" ".join(l.split()[:3]) for l in breaks]}
 
 
 def contrast(out, tol=1e-12):
@@ -319,15 +296,18 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--out", default=os.path.join(os.getcwd(), "flow_verify"))
     ap.add_argument("--cases", nargs="+", default=list(CASES), choices=list(CASES))
+    ap.add_argument("--json", help="also write the results to this file")
     a = ap.parse_args(argv)
+    a.out = os.path.abspath(a.out)
     os.makedirs(a.out, exist_ok=True)
     res = {}
     for name in a.cases:
         res[name] = CASES[name](a.out)
         summary = {k: v for k, v in res[name].items() if not isinstance(v, (list, dict))}
         print(name, json.dumps(summary))
-    with open(os.path.join(a.out, "verify.json"), "w") as f:
-        json.dump(res, f, indent=1)
+    for path in [os.path.join(a.out, "verify.json")] + ([a.json] if a.json else []):
+        with open(path, "w") as f:
+            json.dump(res, f, indent=1)
 
 
 if __name__ == "__main__":

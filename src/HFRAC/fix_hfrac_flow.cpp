@@ -84,7 +84,8 @@ FixHFRACFlow::FixHFRACFlow(LAMMPS *_lmp, int narg, char **arg) :
     time_start(0.0), verify_err(0.0), verify_cond(0.0),
     have_vf(false), tot{0, 0, 0, 0}, tot_start{0, 0, 0, 0}, step_error(0.0), last_relres(0.0),
     last_iter(0), nsetup(0), changed_since_setup(0), setup_iter(0), nsolve(0), step_open(false),
-    dt_setup(0.0), time_assemble(0.0), time_gather(0.0), ilower(0), iupper(-1), nmax_atom(0), peratom(nullptr)
+    dt_setup(0.0), time_assemble(0.0), time_gather(0.0), ilower(0), iupper(-1), nmax_atom(0),
+    peratom(nullptr)
 {
   lambda = 1.0;
   porosity = 0.1;
@@ -750,7 +751,7 @@ void FixHFRACFlow::partition()
   iupper = ilower + count[comm->me] - 1;
   solver.reset(make_linear_solver(world, ilower, iupper, method, tol, maxiter));
   time_assemble = time_gather = 0.0;    // post_run reports each run
-  changed_since_setup = 1 << 30;    // a new solver needs a setup
+  changed_since_setup = 1 << 30;        // a new solver needs a setup
 }
 
 void FixHFRACFlow::update_broken_from_bonds()
@@ -1044,7 +1045,8 @@ void FixHFRACFlow::post_run()
   double setup = solver ? solver->setup_time : 0.0, solve = solver ? solver->solve_time : 0.0;
   if (comm->me == 0)
     utils::logmesg(lmp,
-                   "fix hfrac/flow: {} solves, {} AMG setups in all; this run's wall time in assembly {:.3f} s, "
+                   "fix hfrac/flow: {} solves, {} AMG setups in all; this run's wall time in "
+                   "assembly {:.3f} s, "
                    "AMG setup {:.3f} s, Krylov solve {:.3f} s, gather and volumes {:.3f} s\n",
                    nsolve, nsetup, time_assemble, setup, solve, time_gather);
 }
