@@ -94,8 +94,8 @@ class FixHFRACFlow : public Fix, public HFRACBreakObserver {
   double step_error, last_relres;
   int last_iter, nsetup, changed_since_setup, setup_iter, nsolve;
   bool step_open;
-  double time_assemble, time_gather;    // wall time in this run
   double dt_setup;
+  double time_assemble, time_gather;    // wall time in this run
 
   // parallel layout: each rank owns the pores of its atoms, as contiguous hypre rows
   std::vector<int> row_of_node, node_of_row;
