@@ -168,3 +168,21 @@ def test_gmres_matches_pcg(tmp):
                    f"fix f all hfrac/flow source 10 10 1 tol 1e-12 solver {solver} dump 5 p\nrun 5\n")
         p[solver] = np.loadtxt(tmp / solver / "p.5.pores")[:, 2]
     assert np.abs(p["pcg"] - p["gmres"]).max() < 1e-9 * np.abs(p["pcg"]).max()
+
+
+def test_python_module(tmp, lmps):
+    # the same scene driven from Python: per-step volumes from the fix vector, pressures per disc
+    net, data = verify.packing(str(tmp), 20.0, 20.0, 3)
+    lmp = lmps()
+    lmp.commands_string(verify.header(data) + "timestep 0.1\n"
+                        f"fix flow all hfrac/flow source 10 10 0.5 tol 1e-12 pores {data}.triangles\n")
+    for step in range(1, 4):
+        lmp.command("run 1")
+        t = lmp.extract_fix("flow", 0, 1, 0)
+        injected = lmp.extract_fix("flow", 0, 1, 2)
+        stored = lmp.extract_fix("flow", 0, 1, 3)
+        assert t == pytest.approx(0.1 * step)
+        assert injected == pytest.approx(0.05 * step)
+        assert stored == pytest.approx(injected, rel=1e-9)    # closed boundary: all stays
+    p = lmp.numpy.extract_fix("flow", 1, 2)    # per-atom pressure and gradient
+    assert p.shape[1] == 3 and np.isfinite(p).all() and p[:, 0].max() > 0
