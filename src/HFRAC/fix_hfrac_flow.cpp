@@ -259,17 +259,7 @@ void FixHFRACFlow::setup(int vflag)
   if (!have_vf) {
     have_vf = true;
     update_apertures();
-    vf.assign(nnodes, 0.0);
-    for (int t = 0; t < nthroats; t++)
-      if (broken[t]) {
-        const Throat &th = throats[t];
-        const double v = fstore * aperture[t] * th.len;
-        if (th.b >= 0) {
-          vf[th.a] += 0.5 * v;
-          vf[th.b] += 0.5 * v;
-        } else
-          vf[th.a] += v;
-      }
+    fracture_volumes();
     if (nsolve == 0) {
       tot.fracture = 0.0;
       for (double v : vf) tot.fracture += v;
@@ -294,6 +284,20 @@ void FixHFRACFlow::pre_force(int)
 ------------------------------------------------------------------------- */
 
 namespace {
+// every rank's values, concatenated in rank order
+template <typename T>
+std::vector<T> allgatherv(const std::vector<T> &mine, MPI_Datatype type, MPI_Comm comm)
+{
+  int nprocs, n = mine.size();
+  MPI_Comm_size(comm, &nprocs);
+  std::vector<int> counts(nprocs), displs(nprocs, 0);
+  MPI_Allgather(&n, 1, MPI_INT, counts.data(), 1, MPI_INT, comm);
+  for (int p = 1; p < nprocs; p++) displs[p] = displs[p - 1] + counts[p - 1];
+  std::vector<T> all(displs.back() + counts.back());
+  MPI_Allgatherv(mine.data(), n, type, all.data(), counts.data(), displs.data(), type, comm);
+  return all;
+}
+
 struct RefGeom {
   std::vector<double> x, y;    // by tag
   double lx = 0.0, ly = 0.0;
@@ -320,14 +324,7 @@ RefGeom gather_reference(LAMMPS *lmp, std::vector<char> &present)
     box[0] = std::max(box[0], ref[i][REF_LX]);
     box[1] = std::max(box[1], ref[i][REF_LY]);
   }
-  const int nprocs = lmp->comm->nprocs;
-  int n = mine.size();
-  std::vector<int> counts(nprocs), displs(nprocs, 0);
-  MPI_Allgather(&n, 1, MPI_INT, counts.data(), 1, MPI_INT, lmp->world);
-  for (int p = 1; p < nprocs; p++) displs[p] = displs[p - 1] + counts[p - 1];
-  std::vector<double> all(displs.back() + counts.back());
-  MPI_Allgatherv(mine.data(), n, MPI_DOUBLE, all.data(), counts.data(), displs.data(), MPI_DOUBLE,
-                 lmp->world);
+  const auto all = allgatherv(mine, MPI_DOUBLE, lmp->world);
   RefGeom g;
   MPI_Allreduce(box, &g.lx, 1, MPI_DOUBLE, MPI_MAX, lmp->world);
   MPI_Allreduce(box + 1, &g.ly, 1, MPI_DOUBLE, MPI_MAX, lmp->world);
@@ -356,14 +353,7 @@ std::vector<std::pair<tagint, tagint>> gather_bonds(LAMMPS *lmp)
       mine.push_back(std::min(a, b));
       mine.push_back(std::max(a, b));
     }
-  const int nprocs = lmp->comm->nprocs;
-  int n = mine.size();
-  std::vector<int> counts(nprocs), displs(nprocs, 0);
-  MPI_Allgather(&n, 1, MPI_INT, counts.data(), 1, MPI_INT, lmp->world);
-  for (int p = 1; p < nprocs; p++) displs[p] = displs[p - 1] + counts[p - 1];
-  std::vector<tagint> all(displs.back() + counts.back());
-  MPI_Allgatherv(mine.data(), n, MPI_LMP_TAGINT, all.data(), counts.data(), displs.data(),
-                 MPI_LMP_TAGINT, lmp->world);
+  const auto all = allgatherv(mine, MPI_LMP_TAGINT, lmp->world);
   std::vector<std::pair<tagint, tagint>> pairs;
   pairs.reserve(all.size() / 2);
   for (size_t k = 0; k < all.size(); k += 2) pairs.emplace_back(all[k], all[k + 1]);
@@ -804,16 +794,26 @@ void FixHFRACFlow::update_apertures()
     mine.push_back(t);
     mine.push_back(std::max(std::sqrt(dx * dx + dy * dy) - throats[t].width, 0.0) + bres);
   }
-  const int nprocs = comm->nprocs;
-  int n = mine.size();
-  std::vector<int> counts(nprocs), displs(nprocs, 0);
-  MPI_Allgather(&n, 1, MPI_INT, counts.data(), 1, MPI_INT, world);
-  for (int r = 1; r < nprocs; r++) displs[r] = displs[r - 1] + counts[r - 1];
-  std::vector<double> all(displs.back() + counts.back());
-  MPI_Allgatherv(mine.data(), n, MPI_DOUBLE, all.data(), counts.data(), displs.data(), MPI_DOUBLE,
-                 world);
+  const auto all = allgatherv(mine, MPI_DOUBLE, world);
   std::fill(aperture.begin(), aperture.end(), 0.0);
   for (size_t k = 0; k < all.size(); k += 2) aperture[(int) all[k]] = all[k + 1];
+}
+
+// fstore times the volume b l of each broken throat, halved between its two pores
+void FixHFRACFlow::fracture_volumes()
+{
+  vf.assign(nnodes, 0.0);
+  if (fstore == 0.0) return;
+  for (int t = 0; t < nthroats; t++)
+    if (broken[t]) {
+      const Throat &th = throats[t];
+      const double v = fstore * aperture[t] * th.len;
+      if (th.b >= 0) {
+        vf[th.a] += 0.5 * v;
+        vf[th.b] += 0.5 * v;
+      } else
+        vf[th.a] += v;
+    }
 }
 
 double FixHFRACFlow::conductance(int t) const
@@ -842,18 +842,7 @@ void FixHFRACFlow::solve()
 
   std::vector<double> T(nthroats);
   for (int t = 0; t < nthroats; t++) T[t] = conductance(t);
-  vf.assign(nnodes, 0.0);
-  if (fstore > 0.0)
-    for (int t = 0; t < nthroats; t++)
-      if (broken[t]) {
-        const Throat &th = throats[t];
-        const double v = fstore * aperture[t] * th.len;
-        if (th.b >= 0) {
-          vf[th.a] += 0.5 * v;
-          vf[th.b] += 0.5 * v;
-        } else
-          vf[th.a] += v;
-      }
+  fracture_volumes();
 
   std::vector<double> diag(nnodes), rhs(nnodes), Q(nnodes, 0.0);
   for (auto &s : sources) Q[s.node] += s.rate;
@@ -923,12 +912,7 @@ void FixHFRACFlow::solve()
 
   // pressures to every rank, in node order
   for (int r = 0; r < nrow; r++) y[r] /= std::sqrt(diag[node_of_row[ilower + r]]);
-  std::vector<int> counts(comm->nprocs), displs(comm->nprocs, 0);
-  MPI_Allgather(&nrow, 1, MPI_INT, counts.data(), 1, MPI_INT, world);
-  for (int r = 1; r < comm->nprocs; r++) displs[r] = displs[r - 1] + counts[r - 1];
-  std::vector<double> all(nnodes);
-  MPI_Allgatherv(y.data(), nrow, MPI_DOUBLE, all.data(), counts.data(), displs.data(), MPI_DOUBLE,
-                 world);
+  const auto all = allgatherv(y, MPI_DOUBLE, world);    // in row order
   for (int r = 0; r < nnodes; r++) p[node_of_row[r]] = all[r];
   for (int n = 0; n < nnodes; n++)
     if (!std::isfinite(p[n]))

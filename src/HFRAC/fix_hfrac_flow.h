@@ -113,6 +113,7 @@ class FixHFRACFlow : public Fix, public HFRACBreakObserver {
   void update_apertures();
   void solve();
   void verify_direct(const std::vector<double> &diag, const std::vector<double> &rhs);
+  void fracture_volumes();
   double conductance(int t) const;
   double node_value(int node) const;
   void write_dump();
