@@ -95,7 +95,7 @@ def packing(workdir, width, height, seed, holes=()):
 def theis(out, np_=1, seed=1, dt=0.01, tol=1e-10, size=100.0):
     """Line source in intact rock: pressure at radii 5, 10, 15 and times 2.5, 5, 10 against
     dp = q / (4 pi lambda) E1(r^2 n / (4 lambda t)); error = |mean p - mean exact| / mean exact
-    over the pores within 0.5 of each radius."""
+    over the pores within 0.5 of each radius (pointwise_error: the largest over single pores)."""
     wd = os.path.join(out, "theis" if np_ == 1 else f"theis_np{np_}")
     lam, n, q = 1.0, 0.1, 1.0
     net, data = packing(wd, size, size, seed)
@@ -121,6 +121,8 @@ run {steps[-1]}
             exact = q / (4 * math.pi * lam) * e1(r[m] ** 2 * n / (4 * lam * t))
             err = abs(P[m, 2].mean() - exact.mean()) / exact.mean()
             res["errors"][f"r{R:g}_t{t:g}"] = err
+            res["pointwise_error"] = max(res.get("pointwise_error", 0.0),
+                                         float((np.abs(P[m, 2] - exact) / exact).max()))
             worst = max(worst, err)
     res["max_error"] = worst
     return res
