@@ -58,11 +58,11 @@ def test_ranks_same_pressures(tmp):
 
 
 def test_coupled_break_sequence_ranks(tmp):
-    # 26 steps: at step 27 a disc of this sample loses its last bond, and a loose disc has no
-    # stiffness, so where the relaxation leaves it depends on round-off (a known limitation)
+    # 30 steps: at step 27 a disc of this sample loses its last bond (a loose disc: fix
+    # hfrac/relax must assemble its matrix anew, or round-off moves the disc)
     seqs = {}
     for np_ in (1, 2, 4):
-        r = verify.balance(str(tmp), steps=26, np_=np_, name=f"balance_np{np_}")
+        r = verify.balance(str(tmp), np_=np_, name=f"balance_np{np_}")
         seqs[np_] = r["breaks"]
         assert r["max_step_error"] < 1e-8
     assert len(seqs[1]) >= 10

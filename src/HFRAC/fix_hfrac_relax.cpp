@@ -247,7 +247,7 @@ struct FixHFRACRelax::Solver {
 
 FixHFRACRelax::FixHFRACRelax(LAMMPS *_lmp, int narg, char **arg) :
     Fix(_lmp, narg, arg), logname(nullptr), logfp(nullptr), beam(nullptr), contact(nullptr),
-    solver(nullptr), reneighbor_next(false), fscale(1.0), lscale(1.0), nmobile(0), nbroken(0),
+    solver(nullptr), reneighbor_next(false), reassemble_next(false), fscale(1.0), lscale(1.0), nmobile(0), nbroken(0),
     step_breaks(0), step_relax(0), step_iter(0), step_linear(0), step_factor(0), last_iter(0),
     last_residual(0.0), worst_tag(0)
 {
@@ -626,7 +626,8 @@ int FixHFRACRelax::relax_newton()
   // The matrix is assembled anew only when convergence slows (new contacts, large rotations):
   // between load steps it changes by the small strain increments only, and a removed beam is
   // subtracted from it exactly (break_worst).
-  int assemble = solver->have_pattern ? 0 : 1;
+  int assemble = (solver->have_pattern && !reassemble_next) ? 0 : 1;
+  reassemble_next = false;
   MPI_Bcast(&assemble, 1, MPI_INT, 0, world);    // the matrix lives on rank 0
   for (; it < maxiter && resid > tol; it++) {
     // residual forces and torques, and the stiffness elements, on rank 0
@@ -984,6 +985,15 @@ bool FixHFRACRelax::break_worst()
   }
 
   remove_bond(tlo, thi);
+  // a disc left with no bond has no stiffness but what the downdate left of it (round-off of
+  // matrices from two states): assemble the matrix anew, so a loose disc stays where it is
+  int loose = 0, anyloose;
+  for (tagint t : {tlo, thi}) {
+    const int i = atom->map(t);
+    if (i >= 0 && i < atom->nlocal && atom->nspecial[i][0] == 0) loose = 1;
+  }
+  MPI_Allreduce(&loose, &anyloose, 1, MPI_INT, MPI_MAX, world);
+  if (anyloose) reassemble_next = true;
   nbroken++;
   step_breaks++;
   for (auto &ifix : modify->get_fix_list())
