@@ -621,11 +621,9 @@ int FixHFRACRelax::relax_newton()
   energy_force(0);
   double resid = residual();
   int it = 0;
-  // the matrix is assembled at the first iteration and again only when convergence slows:
-  // within one relaxation it changes by the (small) strain increments only
-  // The matrix is assembled anew only when convergence slows (new contacts, large rotations):
-  // between load steps it changes by the small strain increments only, and a removed beam is
-  // subtracted from it exactly (break_worst).
+  // The matrix is assembled anew only when convergence slows (new contacts, large rotations) or
+  // a disc lost its last beam: between load steps it changes by the small strain increments
+  // only, and a removed beam is subtracted from it exactly (break_worst).
   int assemble = (solver->have_pattern && !reassemble_next) ? 0 : 1;
   reassemble_next = false;
   MPI_Bcast(&assemble, 1, MPI_INT, 0, world);    // the matrix lives on rank 0
