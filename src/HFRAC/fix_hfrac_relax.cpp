@@ -49,96 +49,221 @@ using namespace FixConst;
 using namespace HFRAC_NS;
 
 static constexpr int NVECTOR = 7;
-static constexpr int ELEM = 38;    // element: two mobile indices and a 6 x 6 block
+// element: two mobile indices (-1: held), the tag pair, the kind (beam or contact), a 6 x 6
+// block ordered (lower tag, higher tag)
+enum { EL_A, EL_B, EL_TLO, EL_THI, EL_KIND, EL_H, ELEM = EL_H + 36 };
+enum { KIND_BEAM, KIND_CONTACT };
 static constexpr double REGULARISE = 1e-10;
-static constexpr int MAX_UPDATES = 150;    // low-rank columns before a refactorisation
+// an element whose block moved by more than TRACK x k_n from the one in the factor is replaced
+// there (TRACK: measured in bench/results/newton.md); more than REFACTOR_SHARE of all elements
+// at once, and a new factorisation is cheaper
+static constexpr double TRACK = 1e-3;
+static constexpr double REFACTOR_SHARE = 0.005;
+static constexpr double FORCING = 1e-2;    // inexact Newton: CG stops at this share of |rhs|
 
 /* ---------------------------------------------------------------------- */
 
+// lexicographic order of elements by (lower tag, higher tag, kind): a decomposition-independent
+// order for the sums and the updates
+static bool element_less(const double *a, const double *b)
+{
+  if (a[EL_TLO] != b[EL_TLO]) return a[EL_TLO] < b[EL_TLO];
+  if (a[EL_THI] != b[EL_THI]) return a[EL_THI] < b[EL_THI];
+  return a[EL_KIND] < b[EL_KIND];
+}
+
 struct FixHFRACRelax::Solver {
   using SpMat = Eigen::SparseMatrix<double>;
+
+  /* Eigen's simplicial LDL^T with sparse rank-one modifications L D L^T + alpha w w^T
+     (method C1 of Gill, Golub, Murray and Saunders 1974, along the elimination tree as in
+     Davis and Hager 1999). Eigen has none, and CHOLMOD's would add SuiteSparse: measured on
+     the 6,139-disc sample, one modification takes 0.12 ms against 2 ms for a solve, which the
+     Woodbury correction it replaces needed for every column. w must be supported on a clique
+     of the matrix (one element's dofs): then the path from its first dof to the root holds
+     every dof it reaches, and L keeps its pattern. */
+  struct Factor : Eigen::SimplicialLDLT<SpMat> {
+    Eigen::VectorXd w;
+    // false if a pivot would not stay positive; the factor is then unusable
+    bool modify(const std::vector<int> &dofs, const double *v, double alpha)
+    {
+      const int n = m_matrix.rows();
+      if (w.size() != n) w = Eigen::VectorXd::Zero(n);
+      int j = n;
+      for (size_t k = 0; k < dofs.size(); k++) {
+        const int pk = m_P.indices()[dofs[k]];
+        w[pk] += v[k];
+        j = std::min(j, pk);
+      }
+      const int *Lp = m_matrix.outerIndexPtr(), *Li = m_matrix.innerIndexPtr();
+      double *Lx = m_matrix.valuePtr();
+      bool ok = true;
+      for (; j >= 0 && j < n; j = m_parent[j]) {
+        const double p = w[j];
+        w[j] = 0.0;
+        if (p == 0.0) continue;
+        const double d = m_diag[j], dbar = d + alpha * p * p;
+        if (!(dbar > 1e-14 * std::fabs(d))) ok = false;
+        const double gamma = p * alpha / dbar;
+        alpha *= d / dbar;
+        m_diag[j] = dbar;
+        for (int q = Lp[j]; q < Lp[j + 1]; q++) {
+          const int i = Li[q];
+          w[i] -= p * Lx[q];
+          Lx[q] += gamma * w[i];
+        }
+      }
+      for (int dof : dofs) {    // a dof off the path: w was not supported on a clique
+        const int pk = m_P.indices()[dof];
+        if (w[pk] != 0.0) ok = false;
+        w[pk] = 0.0;
+      }
+      return ok;
+    }
+  };
+
   SpMat K;
-  Eigen::SimplicialLDLT<SpMat> ldlt;
+  Factor ldlt;
   bool have_factor = false, have_pattern = false;
-
-  /* Low-rank corrections since the last factorisation: each removed beam subtracts its Hessian
-     H = V L V^T (rank 3), so the preconditioner (K_f + U C U^T)^-1, C = -L, is applied exactly by
-     the Woodbury formula K_f^-1 - Z S^-1 Z^T with Z = K_f^-1 U and S = C^-1 + U^T Z. */
-  std::vector<std::vector<std::pair<int, double>>> U;    // sparse columns
-  std::vector<Eigen::VectorXd> Z;
-  std::vector<double> Cinv;
-  Eigen::MatrixXd S;
-  Eigen::PartialPivLU<Eigen::MatrixXd> Slu;
-
-  void clear_updates()
-  {
-    U.clear();
-    Z.clear();
-    Cinv.clear();
-    S.resize(0, 0);
-  }
+  std::vector<double> elems;    // the elements K holds, sorted (element_less)
+  std::vector<double> held;     // the elements the factor holds, sorted
+  int nmodify = 0;              // rank-one modifications since the last factorisation
 
   bool factor()
   {
     ldlt.factorize(K);
     have_factor = (ldlt.info() == Eigen::Success);
-    clear_updates();
+    held = elems;
+    nmodify = 0;
     return have_factor;
   }
 
-  // a removed beam: its Hessian restricted to the mobile dofs
-  void add_removed(const std::vector<int> &dofs, const Eigen::MatrixXd &H)
+  // factor += the block H of the element (mobile indices a, b); false if the factor broke
+  bool modify(int a, int b, const double *H, double sign)
   {
-    Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(H);
+    std::vector<int> dofs, loc;
+    const int idx[2] = {a, b};
+    for (int A = 0; A < 2; A++)
+      if (idx[A] >= 0)
+        for (int p = 0; p < 3; p++) {
+          dofs.push_back(3 * idx[A] + p);
+          loc.push_back(3 * A + p);
+        }
+    if (dofs.empty()) return true;
+    const int m = dofs.size();
+    Eigen::MatrixXd M(m, m);
+    for (int p = 0; p < m; p++)
+      for (int q = 0; q < m; q++) M(p, q) = sign * H[6 * loc[p] + loc[q]];
+    Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(M);
     const double lmax = es.eigenvalues().cwiseAbs().maxCoeff();
-    const int m0 = U.size();
-    for (int e = 0; e < (int) dofs.size(); e++) {
-      const double lam = es.eigenvalues()[e];
-      if (std::fabs(lam) <= 1e-10 * lmax) continue;
-      std::vector<std::pair<int, double>> col;
-      Eigen::VectorXd u = Eigen::VectorXd::Zero(K.rows());
-      for (int k = 0; k < (int) dofs.size(); k++) {
-        col.emplace_back(dofs[k], es.eigenvectors()(k, e));
-        u[dofs[k]] = es.eigenvectors()(k, e);
+    if (lmax == 0.0) return true;
+    // increases first, then decreases: the pivots stay as large as they can
+    for (int pass = 0; pass < 2; pass++)
+      for (int e = 0; e < m; e++) {
+        const double lam = es.eigenvalues()[e];
+        if (std::fabs(lam) <= 1e-14 * lmax || (lam > 0.0) != (pass == 0)) continue;
+        nmodify++;
+        if (!ldlt.modify(dofs, es.eigenvectors().col(e).data(), lam)) return false;
       }
-      U.push_back(col);
-      Z.push_back(ldlt.solve(u));
-      Cinv.push_back(-1.0 / lam);
-    }
-    const int m = U.size();
-    if (m == m0) return;
-    S.conservativeResize(m, m);
-    for (int a = 0; a < m; a++)
-      for (int b = std::max(a, m0); b < m; b++) {
-        double v = 0.0;
-        for (auto &[row, val] : U[a]) v += val * Z[b][row];
-        S(a, b) = S(b, a) = v + (a == b ? Cinv[a] : 0.0);
-      }
-    Slu.compute(S);
+    return true;
   }
 
-  Eigen::VectorXd precondition(const Eigen::VectorXd &r) const
+  /* Bring the factor to K's elements after an assembly: every element whose block moved by
+     more than track from the held one, and every new or vanished one, is replaced by rank-one
+     modifications. False when a factorisation is due instead. */
+  bool follow(double track)
   {
-    Eigen::VectorXd y = ldlt.solve(r);
-    const int m = U.size();
-    if (m) {
-      Eigen::VectorXd w(m);
-      for (int a = 0; a < m; a++) {
-        double v = 0.0;
-        for (auto &[row, val] : U[a]) v += val * y[row];
-        w[a] = v;
+    const size_t n1 = held.size() / ELEM, n2 = elems.size() / ELEM;
+    std::vector<std::pair<size_t, size_t>> changed;    // (index in held or npos, in elems or npos)
+    const size_t none = SIZE_MAX;
+    size_t i = 0, j = 0;
+    while (i < n1 || j < n2) {
+      const double *h = i < n1 ? &held[ELEM * i] : nullptr;
+      const double *e = j < n2 ? &elems[ELEM * j] : nullptr;
+      if (h && (!e || element_less(h, e))) {
+        changed.emplace_back(i++, none);
+      } else if (e && (!h || element_less(e, h))) {
+        changed.emplace_back(none, j++);
+      } else {
+        double d = 0.0;
+        for (int q = EL_H; q < ELEM; q++) d = std::max(d, std::fabs(e[q] - h[q]));
+        if (d > track) changed.emplace_back(i, j);
+        i++;
+        j++;
       }
-      const Eigen::VectorXd c = Slu.solve(w);
-      for (int a = 0; a < m; a++) y -= c[a] * Z[a];
     }
-    return y;
+    if (changed.empty()) return true;
+    if (changed.size() > REFACTOR_SHARE * std::max(n1, n2)) return false;
+    double dH[36];
+    bool ok = true, resize = false;
+    for (auto &[ih, ie] : changed) {
+      const double *h = ih != none ? &held[ELEM * ih] : nullptr;
+      const double *e = ie != none ? &elems[ELEM * ie] : nullptr;
+      for (int q = 0; q < 36; q++) dH[q] = (e ? e[EL_H + q] : 0.0) - (h ? h[EL_H + q] : 0.0);
+      const double *el = e ? e : h;
+      ok = ok && modify((int) el[EL_A], (int) el[EL_B], dH, 1.0);
+      if (h && e)
+        std::copy(e, e + ELEM, &held[ELEM * ih]);
+      else
+        resize = true;
+    }
+    if (!ok) return false;
+    if (resize) {    // new or vanished elements: hold the merge
+      std::vector<double> merged;
+      merged.reserve(elems.size());
+      i = j = 0;
+      while (i < n1 || j < n2) {
+        const double *h = i < n1 ? &held[ELEM * i] : nullptr;
+        const double *e = j < n2 ? &elems[ELEM * j] : nullptr;
+        if (h && (!e || element_less(h, e))) {
+          i++;    // vanished
+        } else if (e && (!h || element_less(e, h))) {
+          merged.insert(merged.end(), e, e + ELEM);
+          j++;
+        } else {
+          merged.insert(merged.end(), h, h + ELEM);
+          i++;
+          j++;
+        }
+      }
+      held.swap(merged);
+    }
+    return true;
   }
 
-  // CG on K du = rhs preconditioned with the (updated) factor; true once |residual| <= stop
+  // a removed beam: out of K (the block K holds) and out of the factor (the block it holds)
+  void remove(double tlo, double thi)
+  {
+    double key[ELEM] = {};
+    key[EL_TLO] = tlo;
+    key[EL_THI] = thi;
+    key[EL_KIND] = KIND_BEAM;
+    for (std::vector<double> *list : {&elems, &held}) {
+      const size_t n = list->size() / ELEM;
+      size_t lo = 0, hi = n;    // binary search for the key
+      while (lo < hi) {
+        const size_t mid = (lo + hi) / 2;
+        if (element_less(&(*list)[ELEM * mid], key))
+          lo = mid + 1;
+        else
+          hi = mid;
+      }
+      if (lo == n) continue;
+      double *el = &(*list)[ELEM * lo];
+      if (element_less(key, el)) continue;    // not there
+      if (list == &elems)
+        subtract((int) el[EL_A], (int) el[EL_B], el + EL_H);
+      else if (have_factor && !modify((int) el[EL_A], (int) el[EL_B], el + EL_H, -1.0))
+        have_factor = false;
+      std::fill(el + EL_H, el + ELEM, 0.0);
+    }
+  }
+
+  // CG on K du = rhs preconditioned with the factor; true once |residual| <= stop
   bool pcg(const Eigen::VectorXd &rhs, Eigen::VectorXd &du, double stop, int maxit, int &nlinear)
   {
     du.setZero();
-    Eigen::VectorXd r = rhs, z = precondition(r), p = z;
+    Eigen::VectorXd r = rhs, z = ldlt.solve(r), p = z;
     double rz = r.dot(z);
     for (int k = 0; k < maxit; k++) {
       const Eigen::VectorXd Kp = K * p;
@@ -149,7 +274,7 @@ struct FixHFRACRelax::Solver {
       r -= alpha * Kp;
       nlinear++;
       if (r.norm() <= stop) return true;
-      z = precondition(r);
+      z = ldlt.solve(r);
       const double rz_new = r.dot(z);
       p = z + (rz_new / rz) * p;
       rz = rz_new;
@@ -170,14 +295,19 @@ struct FixHFRACRelax::Solver {
     return 0;
   }
 
-  // K -= H on the given dofs (a removed beam); the pattern holds every bonded pair
-  void subtract(const std::vector<int> &dofs, const Eigen::MatrixXd &H)
+  // K -= the block of an element; the pattern holds every bonded pair
+  void subtract(int a, int b, const double *H)
   {
     double *v = K.valuePtr();
-    for (size_t q = 0; q < dofs.size(); q++)
-      for (size_t p = 0; p < dofs.size(); p++) {
-        const long pos = find(dofs[p], dofs[q]);
-        if (pos >= 0) v[pos] -= H(p, q);
+    const int idx[2] = {a, b};
+    for (int A = 0; A < 2; A++)
+      for (int B = 0; B < 2; B++) {
+        if (idx[A] < 0 || idx[B] < 0) continue;
+        for (int q = 0; q < 3; q++) {
+          const long pos = find(3 * idx[A], 3 * idx[B] + q);
+          if (pos < 0) continue;
+          for (int p = 0; p < 3; p++) v[pos + p] -= H[6 * (3 * A + p) + 3 * B + q];
+        }
       }
   }
 
@@ -199,7 +329,7 @@ struct FixHFRACRelax::Solver {
       for (int p = 0; p < 3; p++)
         for (int q = 0; q < 3; q++) t.emplace_back(3 * a + p, 3 * a + q, 0.0);
     for (size_t k = 0; k < nelem; k++) {
-      const int a = (int) e[ELEM * k], b = (int) e[ELEM * k + 1];
+      const int a = (int) e[ELEM * k + EL_A], b = (int) e[ELEM * k + EL_B];
       if (a < 0 || b < 0) continue;
       for (int p = 0; p < 3; p++)
         for (int q = 0; q < 3; q++) {
@@ -222,8 +352,8 @@ struct FixHFRACRelax::Solver {
     std::fill(v, v + K.nonZeros(), 0.0);
     for (size_t k = 0; k < nelem; k++) {
       const double *el = &e[ELEM * k];
-      const int idx[2] = {(int) el[0], (int) el[1]};
-      const double *H = el + 2;
+      const int idx[2] = {(int) el[EL_A], (int) el[EL_B]};
+      const double *H = el + EL_H;
       for (int A = 0; A < 2; A++) {
         if (idx[A] < 0) continue;
         for (int B = 0; B < 2; B++) {
@@ -247,9 +377,9 @@ struct FixHFRACRelax::Solver {
 
 FixHFRACRelax::FixHFRACRelax(LAMMPS *_lmp, int narg, char **arg) :
     Fix(_lmp, narg, arg), logname(nullptr), logfp(nullptr), beam(nullptr), contact(nullptr),
-    solver(nullptr), reneighbor_next(false), reassemble_next(false), fscale(1.0), lscale(1.0),
-    nmobile(0), nbroken(0), step_breaks(0), step_relax(0), step_iter(0), step_linear(0),
-    step_factor(0), last_iter(0), last_residual(0.0), worst_tag(0)
+    solver(nullptr), reneighbor_next(false), fscale(1.0), lscale(1.0), nmobile(0), nbroken(0),
+    step_breaks(0), step_relax(0), step_iter(0), step_linear(0), step_factor(0), last_iter(0),
+    last_residual(0.0), worst_tag(0)
 {
   method = NEWTON;
   breakflag = 1;
@@ -545,10 +675,15 @@ void FixHFRACRelax::assemble_local(std::vector<double> &elems)
   const int nlocal = atom->nlocal;
   const int newton_bond = force->newton_bond;
   double el[ELEM];
-  auto push = [&](int i, int j) {
-    el[0] = mobile_index[tag[i]];
-    el[1] = mobile_index[tag[j]];
-    if (el[0] < 0 && el[1] < 0) return;
+  // i has the lower tag (a contact's block is the same either way round)
+  auto push = [&](int i, int j, int kind) {
+    if (tag[j] < tag[i]) std::swap(i, j);
+    el[EL_A] = mobile_index[tag[i]];
+    el[EL_B] = mobile_index[tag[j]];
+    if (el[EL_A] < 0 && el[EL_B] < 0) return;
+    el[EL_TLO] = tag[i];
+    el[EL_THI] = tag[j];
+    el[EL_KIND] = kind;
     elems.insert(elems.end(), el, el + ELEM);
   };
 
@@ -560,8 +695,8 @@ void FixHFRACRelax::assemble_local(std::vector<double> &elems)
     int lo, hi;
     beam->bond_input(n, in, lo, hi);
     if (!newton_bond && lo >= nlocal) continue;    // the bond is also on the rank owning lo
-    beam_hessian(in.rx, in.ry, in.d0, in.alpha0, in.dth_i, in.dth_j, in.c, el + 2);
-    push(lo, hi);
+    beam_hessian(in.rx, in.ry, in.d0, in.alpha0, in.dth_i, in.dth_j, in.c, el + EL_H);
+    push(lo, hi, KIND_BEAM);
   }
 
   if (!contact) return;
@@ -584,8 +719,8 @@ void FixHFRACRelax::assemble_local(std::vector<double> &elems)
                    stiff);
       const double k = stiff / r2;
       const double nn[3] = {dx * dx * k, dx * dy * k, dy * dy * k};
-      std::fill(el + 2, el + ELEM, 0.0);
-      double *H = el + 2;
+      std::fill(el + EL_H, el + ELEM, 0.0);
+      double *H = el + EL_H;
       const int rc[2][2] = {{0, 1}, {1, 2}};
       for (int p = 0; p < 2; p++)
         for (int q = 0; q < 2; q++) {
@@ -593,7 +728,7 @@ void FixHFRACRelax::assemble_local(std::vector<double> &elems)
           H[6 * p + q] = H[6 * (3 + p) + 3 + q] = v;
           H[6 * p + 3 + q] = H[6 * (3 + p) + q] = -v;
         }
-      push(i, j);
+      push(i, j, KIND_CONTACT);
     }
   }
 }
@@ -624,8 +759,7 @@ int FixHFRACRelax::relax_newton()
   // The matrix is assembled anew only when convergence slows (new contacts, large rotations) or
   // a disc lost its last beam: between load steps it changes by the small strain increments
   // only, and a removed beam is subtracted from it exactly (break_worst).
-  int assemble = (solver->have_pattern && !reassemble_next) ? 0 : 1;
-  reassemble_next = false;
+  int assemble = solver->have_pattern ? 0 : 1;
   MPI_Bcast(&assemble, 1, MPI_INT, 0, world);    // the matrix lives on rank 0
   for (; it < maxiter && resid > tol; it++) {
     // residual forces and torques, and the stiffness elements, on rank 0
@@ -653,25 +787,30 @@ int FixHFRACRelax::relax_newton()
         rhs[3 * a + 2] = res_all[k + 3];
       }
       if (assemble) {
-        // sort elements by their atom pair so the sums do not depend on the decomposition
+        // elements in key order, so that the sums and the factor updates do not depend on the
+        // decomposition
         const size_t nel = gbuf.size() / ELEM;
         std::vector<size_t> order(nel);
         for (size_t k = 0; k < nel; k++) order[k] = k;
         std::sort(order.begin(), order.end(), [&](size_t a, size_t b) {
-          const double *ea = &gbuf[ELEM * a], *eb = &gbuf[ELEM * b];
-          return ea[0] != eb[0] ? ea[0] < eb[0] : ea[1] < eb[1];
+          return element_less(&gbuf[ELEM * a], &gbuf[ELEM * b]);
         });
-        lbuf.resize(gbuf.size());
+        std::vector<double> &elems = solver->elems;
+        elems.resize(gbuf.size());
         for (size_t k = 0; k < nel; k++)
-          std::copy(&gbuf[ELEM * order[k]], &gbuf[ELEM * order[k]] + ELEM, &lbuf[ELEM * k]);
+          std::copy(&gbuf[ELEM * order[k]], &gbuf[ELEM * order[k]] + ELEM, &elems[ELEM * k]);
         const double reg = REGULARISE * beam->mean_kn();
-        if (!solver->have_pattern || !solver->fill(nmobile, lbuf, nel, reg)) {
-          solver->build_pattern(nmobile, lbuf, nel);
-          solver->fill(nmobile, lbuf, nel, reg);
+        if (!solver->have_pattern || !solver->fill(nmobile, elems, nel, reg)) {
+          solver->build_pattern(nmobile, elems, nel);
+          solver->fill(nmobile, elems, nel, reg);
+        } else if (solver->have_factor && !solver->follow(TRACK * beam->mean_kn())) {
+          solver->have_factor = false;
         }
       }
-      // inexact Newton: solve only as far as the outer tolerance needs
-      const double stop = std::max(1e-12 * rhs.norm(), 0.1 * tol * fscale);
+      // inexact Newton: a step is off by about 1e-3 of the residual anyway (the tangent is
+      // not exact, and the beams are nonlinear), so CG stops at 1e-2 of it, or below the
+      // outer tolerance
+      const double stop = std::max(FORCING * rhs.norm(), 0.1 * tol * fscale);
       const double t1 = platform::walltime();
       timing[T_ASSEMBLE] += t1 - t0;
       status = solver->solve(rhs, du, stop, refactor_iters, step_linear, step_factor);
@@ -932,8 +1071,6 @@ bool FixHFRACRelax::break_worst()
   // what the log needs, from the one rank whose bond list holds the bond (with newton_bond off
   // two ranks hold it: take the one that owns the lower-tag atom)
   double info[5] = {0, 0, 0, 0, 0}, iall[5];
-  double hbond[ELEM + 1], hall[ELEM + 1];
-  std::fill(hbond, hbond + ELEM + 1, 0.0);
   for (int n = 0; n < neighbor->nbondlist; n++) {
     const int a = bondlist[n][0], b = bondlist[n][1];
     if (bondlist[n][2] <= 0) continue;
@@ -945,53 +1082,18 @@ bool FixHFRACRelax::break_worst()
     info[2] = res.strain;
     info[3] = std::max(std::fabs(res.phi_i), std::fabs(res.phi_j));
     info[4] = 1.0;
-    if (method == NEWTON) {    // the beam's stiffness, for the update of the factorisation
-      BeamInput in;
-      beam->bond_input(n, in, lo, hi);
-      hbond[0] = mobile_index[tag[lo]];
-      hbond[1] = mobile_index[tag[hi]];
-      beam_hessian(in.rx, in.ry, in.d0, in.alpha0, in.dth_i, in.dth_j, in.c, hbond + 2);
-      hbond[ELEM] = 1.0;
-    }
     break;
   }
   MPI_Allreduce(info, iall, 5, MPI_DOUBLE, MPI_SUM, world);
 
-  // downdate the matrix, and the factorisation used as preconditioner, by the removed beam
-  if (method == NEWTON) {
+  // take the beam's block, as the matrix and its factor hold it, out of both (rank 0)
+  if (method == NEWTON && comm->me == 0 && solver->have_pattern) {
     const double t0 = platform::walltime();
-    MPI_Reduce(hbond, hall, ELEM + 1, MPI_DOUBLE, MPI_SUM, 0, world);
-    if (comm->me == 0 && solver->have_pattern && hall[ELEM] == 1.0) {
-      const int idx[2] = {(int) hall[0], (int) hall[1]};
-      std::vector<int> dofs, loc;
-      for (int A = 0; A < 2; A++)
-        if (idx[A] >= 0)
-          for (int p = 0; p < 3; p++) {
-            dofs.push_back(3 * idx[A] + p);
-            loc.push_back(3 * A + p);
-          }
-      Eigen::MatrixXd H(dofs.size(), dofs.size());
-      for (size_t p = 0; p < dofs.size(); p++)
-        for (size_t q = 0; q < dofs.size(); q++) H(p, q) = hall[2 + 6 * loc[p] + loc[q]];
-      if (!dofs.empty()) solver->subtract(dofs, H);
-      if ((int) solver->U.size() + 3 > MAX_UPDATES)
-        solver->have_factor = false;    // refactorise at the next solve instead
-      else if (!dofs.empty() && solver->have_factor)
-        solver->add_removed(dofs, H);
-    }
+    solver->remove(tlo, thi);
     timing[T_UPDATE] += platform::walltime() - t0;
   }
 
   remove_bond(tlo, thi);
-  // a disc left with no bond has no stiffness but what the downdate left of it (round-off of
-  // matrices from two states): assemble the matrix anew, so a loose disc stays where it is
-  int loose = 0, anyloose;
-  for (tagint t : {tlo, thi}) {
-    const int i = atom->map(t);
-    if (i >= 0 && i < atom->nlocal && atom->nspecial[i][0] == 0) loose = 1;
-  }
-  MPI_Allreduce(&loose, &anyloose, 1, MPI_INT, MPI_MAX, world);
-  if (anyloose) reassemble_next = true;
   nbroken++;
   step_breaks++;
   for (auto &ifix : modify->get_fix_list())

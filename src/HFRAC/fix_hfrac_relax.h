@@ -63,7 +63,6 @@ class FixHFRACRelax : public Fix {
   Solver *solver;    // sparse factorisation state (rank 0), Eigen types hidden in the .cpp
 
   bool reneighbor_next;
-  bool reassemble_next;             // a disc lost its last bond: assemble the Newton matrix anew
   double fscale, lscale;            // typical breaking force and bond length: residual scales
   std::vector<int> mobile_index;    // tag -> mobile atom number, -1 if held (Newton only)
   int nmobile;
