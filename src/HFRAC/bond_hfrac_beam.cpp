@@ -118,11 +118,19 @@ void BondHFRACBeam::bond_input(int n, BeamInput &in, int &lo, int &hi)
   }
   in = cache[n];
   double **x = atom->x;
-  double **ref = atom->darray[ref_index];
   in.rx = x[hi][0] - x[lo][0];
   in.ry = x[hi][1] - x[lo][1];
-  in.dth_i = quat_angle_z(atom->quat[lo]) - ref[lo][REF_THETA];
-  in.dth_j = quat_angle_z(atom->quat[hi]) - ref[hi][REF_THETA];
+  in.dth_i = rotation[lo];
+  in.dth_j = rotation[hi];
+}
+
+void BondHFRACBeam::prepare_rotations()
+{
+  const int nall = atom->nlocal + atom->nghost;
+  double **quat = atom->quat;
+  double **ref = atom->darray[ref_index];
+  rotation.resize(nall);
+  for (int i = 0; i < nall; i++) rotation[i] = quat_angle_z(quat[i]) - ref[i][REF_THETA];
 }
 
 double BondHFRACBeam::evaluate(int n, BeamResult &res, int &lo, int &hi)
@@ -164,6 +172,7 @@ void BondHFRACBeam::compute(int eflag, int vflag)
   BeamResult res;
   int lo, hi;
 
+  prepare_rotations();
   for (int n = 0; n < nbondlist; n++) {
     const int type = bondlist[n][2];
     if (type <= 0) continue;

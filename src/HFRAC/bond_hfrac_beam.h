@@ -41,8 +41,11 @@ class BondHFRACBeam : public Bond {
   // inputs of the beam between local atoms i1 and i2, ordered by tag (lower tag first; lo and
   // hi say which local index is which)
   void beam_input(int i1, int i2, int type, HFRAC_NS::BeamInput &in, int &lo, int &hi);
-  // the same for entry n of the neighbor bond list, with the per-bond constants and reference
-  // geometry cached until the bond list is rebuilt
+  // rotation since the reference state of every local and ghost disc, from its quaternion, for
+  // bond_input: compute() calls it; other callers do when the discs may have turned since
+  void prepare_rotations();
+  // the same as beam_input for entry n of the neighbor bond list, with the per-bond constants
+  // and reference geometry cached until the bond list is rebuilt
   void bond_input(int n, HFRAC_NS::BeamInput &in, int &lo, int &hi);
   // forces, torques and energy of bond list entry n; returns eq. 3's tau
   double evaluate(int n, HFRAC_NS::BeamResult &res, int &lo, int &hi);
@@ -61,6 +64,8 @@ class BondHFRACBeam : public Bond {
   // per bond list entry: constants and reference geometry (they cost hashes, logs, atan2)
   std::vector<HFRAC_NS::BeamInput> cache;
   bigint cache_ncalls;
+  std::vector<double> rotation;    // per local and ghost disc (prepare_rotations): one atan2 per
+                                   // disc instead of two per bond
 
   void allocate();
 };

@@ -688,6 +688,7 @@ void FixHFRACRelax::assemble_local(std::vector<double> &elems)
   };
 
   int **bondlist = neighbor->bondlist;
+  beam->prepare_rotations();
   for (int n = 0; n < neighbor->nbondlist; n++) {
     const int type = bondlist[n][2];
     if (type <= 0) continue;
@@ -1051,6 +1052,7 @@ bool FixHFRACRelax::break_worst()
   const int64_t base = (int64_t) atom->map_tag_max + 1;
   BeamResult res;
   int lo, hi;
+  beam->prepare_rotations();
   for (int n = 0; n < neighbor->nbondlist; n++) {
     if (bondlist[n][2] <= 0) continue;
     const double tau = beam->evaluate(n, res, lo, hi);
