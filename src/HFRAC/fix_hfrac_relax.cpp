@@ -9,10 +9,10 @@
    method newton (default): Newton iterations on the exact tangent stiffness of the
      beams (hfrac_beam_kernel.h) and contacts. The elements are gathered to rank 0,
      which assembles the sparse matrix in a fixed pattern and solves with conjugate
-     gradients preconditioned by a sparse LDL^T factorisation (Eigen) of an earlier
-     matrix. A broken beam changes the matrix by rank 3, so the old factor remains an
-     excellent preconditioner and is refreshed only when CG needs more than
-     refactor iterations. Shortcut (documented): the linear solve is serial on rank 0.
+     gradients preconditioned by a sparse LDL^T factorisation (Eigen) that rank-one
+     modifications keep close to the matrix: a removed beam, and each element that
+     changed since the factorisation, is replaced in the factor in a fraction of a
+     triangular solve. Shortcut (documented): the linear solve is serial on rank 0.
    method fire, cg: force-only baselines (FIRE of Bitzek et al. 2006, Polak-Ribiere
      CG with a secant line search), fully parallel.
 ------------------------------------------------------------------------- */
@@ -55,10 +55,9 @@ enum { EL_A, EL_B, EL_TLO, EL_THI, EL_KIND, EL_H, ELEM = EL_H + 36 };
 enum { KIND_BEAM, KIND_CONTACT };
 static constexpr double REGULARISE = 1e-10;
 // an element whose block moved by more than TRACK x k_n from the one in the factor is replaced
-// there (TRACK: measured in bench/results/newton.md); more than REFACTOR_SHARE of all elements
-// at once, and a new factorisation is cheaper
+// there (its eigencomponents above TRACK x k_n); once the modifications of one assembly have
+// cost as much as a factorisation would, the matrix is factorised anew instead
 static constexpr double TRACK = 1e-3;
-static constexpr double REFACTOR_SHARE = 0.005;
 static constexpr double FORCING = 1e-2;    // inexact Newton: CG stops at this share of |rhs|
 
 /* ---------------------------------------------------------------------- */
@@ -77,13 +76,27 @@ struct FixHFRACRelax::Solver {
 
   /* Eigen's simplicial LDL^T with sparse rank-one modifications L D L^T + alpha w w^T
      (method C1 of Gill, Golub, Murray and Saunders 1974, along the elimination tree as in
-     Davis and Hager 1999). Eigen has none, and CHOLMOD's would add SuiteSparse: measured on
-     the 6,139-disc sample, one modification takes 0.12 ms against 2 ms for a solve, which the
-     Woodbury correction it replaces needed for every column. w must be supported on a clique
+     Davis and Hager 1999). Eigen has none, and CHOLMOD's would add SuiteSparse. Measured on
+     the 6,139-disc sample: 0.12 ms per modification, against 2 ms per triangular solve. w must be supported on a clique
      of the matrix (one element's dofs): then the path from its first dof to the root holds
      every dof it reaches, and L keeps its pattern. */
   struct Factor : Eigen::SimplicialLDLT<SpMat> {
     Eigen::VectorXd w;
+    double work = 0.0;    // entries of L that modifications have visited
+
+    // entries a factorisation visits, about sum over columns of count^2: the price of
+    // factorising anew, in the units of work (a modification does two operations per entry)
+    double factor_work() const
+    {
+      const int *Lp = m_matrix.outerIndexPtr();
+      double sum = 0.0;
+      for (int j = 0; j < m_matrix.cols(); j++) {
+        const double c = Lp[j + 1] - Lp[j];
+        sum += c * c;
+      }
+      return 0.5 * sum;
+    }
+
     // false if a pivot would not stay positive; the factor is then unusable
     bool modify(const std::vector<int> &dofs, const double *v, double alpha)
     {
@@ -107,6 +120,7 @@ struct FixHFRACRelax::Solver {
         const double gamma = p * alpha / dbar;
         alpha *= d / dbar;
         m_diag[j] = dbar;
+        work += Lp[j + 1] - Lp[j];
         for (int q = Lp[j]; q < Lp[j + 1]; q++) {
           const int i = Li[q];
           w[i] -= p * Lx[q];
@@ -127,19 +141,19 @@ struct FixHFRACRelax::Solver {
   bool have_factor = false, have_pattern = false;
   std::vector<double> elems;    // the elements K holds, sorted (element_less)
   std::vector<double> held;     // the elements the factor holds, sorted
-  int nmodify = 0;              // rank-one modifications since the last factorisation
 
   bool factor()
   {
     ldlt.factorize(K);
     have_factor = (ldlt.info() == Eigen::Success);
     held = elems;
-    nmodify = 0;
     return have_factor;
   }
 
-  // factor += the block H of the element (mobile indices a, b); false if the factor broke
-  bool modify(int a, int b, const double *H, double sign)
+  /* factor += sign x the block H of the element (mobile indices a, b), leaving out the
+     eigencomponents below drop (relative to the largest, or absolute with a negative value);
+     false if the factor broke */
+  bool modify(int a, int b, const double *H, double sign, double drop)
   {
     std::vector<int> dofs, loc;
     const int idx[2] = {a, b};
@@ -157,12 +171,12 @@ struct FixHFRACRelax::Solver {
     Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(M);
     const double lmax = es.eigenvalues().cwiseAbs().maxCoeff();
     if (lmax == 0.0) return true;
+    const double floor = drop >= 0.0 ? drop * lmax : -drop;
     // increases first, then decreases: the pivots stay as large as they can
     for (int pass = 0; pass < 2; pass++)
       for (int e = 0; e < m; e++) {
         const double lam = es.eigenvalues()[e];
-        if (std::fabs(lam) <= 1e-14 * lmax || (lam > 0.0) != (pass == 0)) continue;
-        nmodify++;
+        if (std::fabs(lam) <= floor || (lam > 0.0) != (pass == 0)) continue;
         if (!ldlt.modify(dofs, es.eigenvectors().col(e).data(), lam)) return false;
       }
     return true;
@@ -193,7 +207,8 @@ struct FixHFRACRelax::Solver {
       }
     }
     if (changed.empty()) return true;
-    if (changed.size() > REFACTOR_SHARE * std::max(n1, n2)) return false;
+    const double budget = ldlt.factor_work();
+    ldlt.work = 0.0;
     double dH[36];
     bool ok = true, resize = false;
     for (auto &[ih, ie] : changed) {
@@ -201,7 +216,9 @@ struct FixHFRACRelax::Solver {
       const double *e = ie != none ? &elems[ELEM * ie] : nullptr;
       for (int q = 0; q < 36; q++) dH[q] = (e ? e[EL_H + q] : 0.0) - (h ? h[EL_H + q] : 0.0);
       const double *el = e ? e : h;
-      ok = ok && modify((int) el[EL_A], (int) el[EL_B], dH, 1.0);
+      // components below track are within what the factor may be off by anyway
+      ok = ok && modify((int) el[EL_A], (int) el[EL_B], dH, 1.0, -track);
+      if (ldlt.work > budget) return false;    // a factorisation is cheaper than what is left
       if (h && e)
         std::copy(e, e + ELEM, &held[ELEM * ih]);
       else
@@ -252,8 +269,8 @@ struct FixHFRACRelax::Solver {
       double *el = &(*list)[ELEM * lo];
       if (element_less(key, el)) continue;    // not there
       if (list == &elems)
-        subtract((int) el[EL_A], (int) el[EL_B], el + EL_H);
-      else if (have_factor && !modify((int) el[EL_A], (int) el[EL_B], el + EL_H, -1.0))
+        add((int) el[EL_A], (int) el[EL_B], el + EL_H, -1.0);
+      else if (have_factor && !modify((int) el[EL_A], (int) el[EL_B], el + EL_H, -1.0, 1e-14))
         have_factor = false;
       std::fill(el + EL_H, el + ELEM, 0.0);
     }
@@ -295,20 +312,26 @@ struct FixHFRACRelax::Solver {
     return 0;
   }
 
-  // K -= the block of an element; the pattern holds every bonded pair
-  void subtract(int a, int b, const double *H)
+  /* K += sign x the block H of an element (mobile indices a, b); false if it lies outside the
+     pattern. The pattern is made of 3 x 3 node blocks, so the three columns of a node have the
+     same rows and one search per block finds all nine entries. */
+  bool add(int a, int b, const double *H, double sign)
   {
     double *v = K.valuePtr();
+    const int *outer = K.outerIndexPtr();
     const int idx[2] = {a, b};
     for (int A = 0; A < 2; A++)
       for (int B = 0; B < 2; B++) {
         if (idx[A] < 0 || idx[B] < 0) continue;
-        for (int q = 0; q < 3; q++) {
-          const long pos = find(3 * idx[A], 3 * idx[B] + q);
-          if (pos < 0) continue;
-          for (int p = 0; p < 3; p++) v[pos + p] -= H[6 * (3 * A + p) + 3 * B + q];
-        }
+        const int col = 3 * idx[B];
+        const long pos = find(3 * idx[A], col);
+        if (pos < 0) return false;
+        const long stride = outer[col + 1] - outer[col];
+        for (int q = 0; q < 3; q++)
+          for (int p = 0; p < 3; p++)
+            v[pos + q * stride + p] += sign * H[6 * (3 * A + p) + 3 * B + q];
       }
+    return true;
   }
 
   // position of entry (row, col) in K's value array, -1 if not in the pattern
@@ -352,21 +375,7 @@ struct FixHFRACRelax::Solver {
     std::fill(v, v + K.nonZeros(), 0.0);
     for (size_t k = 0; k < nelem; k++) {
       const double *el = &e[ELEM * k];
-      const int idx[2] = {(int) el[EL_A], (int) el[EL_B]};
-      const double *H = el + EL_H;
-      for (int A = 0; A < 2; A++) {
-        if (idx[A] < 0) continue;
-        for (int B = 0; B < 2; B++) {
-          if (idx[B] < 0) continue;
-          for (int q = 0; q < 3; q++) {
-            const int col = 3 * idx[B] + q;
-            const long pos = find(3 * idx[A], col);
-            if (pos < 0) return false;
-            // rows 3a..3a+2 are contiguous in the column
-            for (int p = 0; p < 3; p++) v[pos + p] += H[6 * (3 * A + p) + 3 * B + q];
-          }
-        }
-      }
+      if (!add((int) el[EL_A], (int) el[EL_B], el + EL_H, 1.0)) return false;
     }
     for (int r = 0; r < 3 * n; r++) v[find(r, r)] += reg;
     return true;
@@ -460,7 +469,11 @@ FixHFRACRelax::FixHFRACRelax(LAMMPS *_lmp, int narg, char **arg) :
     fflush(logfp);
   }
   if (method == NEWTON) solver = new Solver;
-  for (double &t : timing) t = 0.0;
+  for (int k = 0; k < NTIMING; k++) {
+    timing[k] = 0.0;
+    ntiming[k] = 0;
+  }
+  run_linear = run_factor = 0;
 }
 
 FixHFRACRelax::~FixHFRACRelax()
@@ -609,6 +622,7 @@ double FixHFRACRelax::energy_force(int vflag, bool final)
   double e = force->bond->energy + (force->pair ? force->pair->eng_vdwl : 0.0), etot;
   MPI_Allreduce(&e, &etot, 1, MPI_DOUBLE, MPI_SUM, world);
   timing[T_FORCE] += platform::walltime() - t0;
+  ntiming[T_FORCE]++;
   return etot;
 }
 
@@ -752,6 +766,7 @@ int FixHFRACRelax::relax_newton()
                 world);
   };
 
+  const int linear0 = step_linear, factor0 = step_factor;
   Eigen::VectorXd rhs(3 * nmobile), du(3 * nmobile);
   std::vector<double> res_loc, res_all, duvec(3 * nmobile);
   energy_force(0);
@@ -814,6 +829,7 @@ int FixHFRACRelax::relax_newton()
       const double stop = std::max(FORCING * rhs.norm(), 0.1 * tol * fscale);
       const double t1 = platform::walltime();
       timing[T_ASSEMBLE] += t1 - t0;
+      if (assemble) ntiming[T_ASSEMBLE]++;
       status = solver->solve(rhs, du, stop, refactor_iters, step_linear, step_factor);
       timing[T_SOLVE] += platform::walltime() - t1;
       if (status == 0 && !du.allFinite()) status = 2;
@@ -865,6 +881,8 @@ int FixHFRACRelax::relax_newton()
   // the counters live on rank 0; every rank reports them (compute_vector)
   int stats[2] = {step_linear, step_factor};
   MPI_Bcast(stats, 2, MPI_INT, 0, world);
+  run_linear += stats[0] - linear0;
+  run_factor += stats[1] - factor0;
   step_linear = stats[0];
   step_factor = stats[1];
   return it;
@@ -1093,6 +1111,7 @@ bool FixHFRACRelax::break_worst()
     const double t0 = platform::walltime();
     solver->remove(tlo, thi);
     timing[T_UPDATE] += platform::walltime() - t0;
+    ntiming[T_UPDATE]++;
   }
 
   remove_bond(tlo, thi);
@@ -1152,10 +1171,17 @@ void FixHFRACRelax::post_run()
 {
   if (comm->me == 0)
     utils::logmesg(lmp,
-                   "fix hfrac/relax: {} beams removed; wall time in forces {:.3f} s, "
-                   "assembly {:.3f} s, linear solves {:.3f} s, beam-removal updates {:.3f} s\n",
-                   nbroken, timing[T_FORCE], timing[T_ASSEMBLE], timing[T_SOLVE], timing[T_UPDATE]);
-  for (double &t : timing) t = 0.0;
+                   "fix hfrac/relax: {} beams removed; wall time in {} force evaluations {:.3f} s, "
+                   "{} assemblies {:.3f} s, linear solves {:.3f} s ({} CG iterations, {} "
+                   "factorisations), {} beam-removal updates {:.3f} s\n",
+                   nbroken, ntiming[T_FORCE], timing[T_FORCE], ntiming[T_ASSEMBLE],
+                   timing[T_ASSEMBLE], timing[T_SOLVE], run_linear, run_factor, ntiming[T_UPDATE],
+                   timing[T_UPDATE]);
+  for (int k = 0; k < NTIMING; k++) {
+    timing[k] = 0.0;
+    ntiming[k] = 0;
+  }
+  run_linear = run_factor = 0;
 }
 
 double FixHFRACRelax::compute_scalar()

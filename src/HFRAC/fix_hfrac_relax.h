@@ -74,7 +74,9 @@ class FixHFRACRelax : public Fix {
   double last_residual;
   int worst_tag;    // atom with the largest residual
   enum { T_FORCE, T_ASSEMBLE, T_SOLVE, T_UPDATE, NTIMING };
-  double timing[NTIMING];    // wall time by part, printed after each run
+  double timing[NTIMING];           // wall time by part, printed after each run
+  bigint ntiming[NTIMING];          // and how often each part ran
+  bigint run_linear, run_factor;    // CG iterations and factorisations in the run
 
   double residual();
   void rotate(int i, double dtheta);
