@@ -26,6 +26,7 @@
 #include "error.h"
 #include "force.h"
 #include "hfrac_beam_kernel.h"
+#include "hfrac_ldlt.h"
 #include "memory.h"
 #include "modify.h"
 #include "neigh_list.h"
@@ -74,70 +75,8 @@ static bool element_less(const double *a, const double *b)
 struct FixHFRACRelax::Solver {
   using SpMat = Eigen::SparseMatrix<double>;
 
-  /* Eigen's simplicial LDL^T with sparse rank-one modifications L D L^T + alpha w w^T
-     (method C1 of Gill, Golub, Murray and Saunders 1974, along the elimination tree as in
-     Davis and Hager 1999). Eigen has none, and CHOLMOD's would add SuiteSparse. Measured on
-     the 6,139-disc sample: 0.12 ms per modification, against 2 ms per triangular solve. w must be supported on a clique
-     of the matrix (one element's dofs): then the path from its first dof to the root holds
-     every dof it reaches, and L keeps its pattern. */
-  struct Factor : Eigen::SimplicialLDLT<SpMat> {
-    Eigen::VectorXd w;
-    double work = 0.0;    // entries of L that modifications have visited
-
-    // entries a factorisation visits, about sum over columns of count^2: the price of
-    // factorising anew, in the units of work (a modification does two operations per entry)
-    double factor_work() const
-    {
-      const int *Lp = m_matrix.outerIndexPtr();
-      double sum = 0.0;
-      for (int j = 0; j < m_matrix.cols(); j++) {
-        const double c = Lp[j + 1] - Lp[j];
-        sum += c * c;
-      }
-      return 0.5 * sum;
-    }
-
-    // false if a pivot would not stay positive; the factor is then unusable
-    bool modify(const std::vector<int> &dofs, const double *v, double alpha)
-    {
-      const int n = m_matrix.rows();
-      if (w.size() != n) w = Eigen::VectorXd::Zero(n);
-      int j = n;
-      for (size_t k = 0; k < dofs.size(); k++) {
-        const int pk = m_P.indices()[dofs[k]];
-        w[pk] += v[k];
-        j = std::min(j, pk);
-      }
-      const int *Lp = m_matrix.outerIndexPtr(), *Li = m_matrix.innerIndexPtr();
-      double *Lx = m_matrix.valuePtr();
-      bool ok = true;
-      for (; j >= 0 && j < n; j = m_parent[j]) {
-        const double p = w[j];
-        w[j] = 0.0;
-        if (p == 0.0) continue;
-        const double d = m_diag[j], dbar = d + alpha * p * p;
-        if (!(dbar > 1e-14 * std::fabs(d))) ok = false;
-        const double gamma = p * alpha / dbar;
-        alpha *= d / dbar;
-        m_diag[j] = dbar;
-        work += Lp[j + 1] - Lp[j];
-        for (int q = Lp[j]; q < Lp[j + 1]; q++) {
-          const int i = Li[q];
-          w[i] -= p * Lx[q];
-          Lx[q] += gamma * w[i];
-        }
-      }
-      for (int dof : dofs) {    // a dof off the path: w was not supported on a clique
-        const int pk = m_P.indices()[dof];
-        if (w[pk] != 0.0) ok = false;
-        w[pk] = 0.0;
-      }
-      return ok;
-    }
-  };
-
   SpMat K;
-  Factor ldlt;
+  ModifiableLDLT ldlt;    // rank-one modifications (hfrac_ldlt.h)
   bool have_factor = false, have_pattern = false;
   std::vector<double> elems;    // the elements K holds, sorted (element_less)
   std::vector<double> held;     // the elements the factor holds, sorted

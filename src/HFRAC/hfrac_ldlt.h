@@ -1,0 +1,90 @@
+/* -*- c++ -*- ----------------------------------------------------------
+   HFRAC: Eigen's simplicial LDL^T with sparse rank-one modifications
+   L D L^T + alpha w w^T, for the Newton solver of fix hfrac/relax.
+
+   Method C1 of Gill, Golub, Murray and Saunders (1974), along the elimination tree as
+   in Davis and Hager (1999). Eigen has none, and CHOLMOD's would add SuiteSparse.
+   Measured on the 6,139-disc sample: 0.12 ms per modification, against 2 ms per
+   triangular solve and 75 ms per factorisation.
+------------------------------------------------------------------------- */
+
+#ifndef LMP_HFRAC_LDLT_H
+#define LMP_HFRAC_LDLT_H
+
+#include <Eigen/SparseCholesky>
+#include <Eigen/SparseCore>
+
+#include <algorithm>
+#include <cmath>
+#include <vector>
+
+namespace LAMMPS_NS {
+namespace HFRAC_NS {
+
+  class ModifiableLDLT : public Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> {
+   public:
+    double work = 0.0;    // entries of L that modifications have visited
+
+    // about the entries a factorisation visits (half the sum over columns of count^2): the
+    // price of factorising anew, in the units of work
+    double factor_work() const
+    {
+      const int *Lp = m_matrix.outerIndexPtr();
+      double sum = 0.0;
+      for (int j = 0; j < m_matrix.cols(); j++) {
+        const double c = Lp[j + 1] - Lp[j];
+        sum += c * c;
+      }
+      return 0.5 * sum;
+    }
+
+    /* L D L^T += alpha v v^T, v nonzero on dofs only (the numbering of the matrix, before
+       the fill-reducing permutation). The dofs must form a clique of the matrix's pattern
+       (one element's dofs): then every dof v reaches lies on the path from its first dof to
+       the root of the elimination tree, and L keeps its pattern. Returns false if a pivot
+       would not stay positive, or a dof lies off that path; the factor is then unusable. */
+    bool modify(const std::vector<int> &dofs, const double *v, double alpha)
+    {
+      const int n = m_matrix.rows();
+      if (w.size() != n) w = Eigen::VectorXd::Zero(n);
+      int j = n;
+      for (size_t k = 0; k < dofs.size(); k++) {
+        const int pk = m_P.size() ? m_P.indices()[dofs[k]] : dofs[k];
+        w[pk] += v[k];
+        j = std::min(j, pk);
+      }
+      const int *Lp = m_matrix.outerIndexPtr(), *Li = m_matrix.innerIndexPtr();
+      double *Lx = m_matrix.valuePtr();
+      bool ok = true;
+      for (; j >= 0 && j < n; j = m_parent[j]) {
+        const double p = w[j];
+        w[j] = 0.0;
+        if (p == 0.0) continue;
+        const double d = m_diag[j], dbar = d + alpha * p * p;
+        if (!(dbar > 1e-14 * std::fabs(d))) ok = false;
+        const double gamma = p * alpha / dbar;
+        alpha *= d / dbar;
+        m_diag[j] = dbar;
+        work += Lp[j + 1] - Lp[j];
+        for (int q = Lp[j]; q < Lp[j + 1]; q++) {
+          const int i = Li[q];
+          w[i] -= p * Lx[q];
+          Lx[q] += gamma * w[i];
+        }
+      }
+      for (int dof : dofs) {    // a dof off the path: v was not supported on a clique
+        const int pk = m_P.size() ? m_P.indices()[dof] : dof;
+        if (w[pk] != 0.0) ok = false;
+        w[pk] = 0.0;
+      }
+      return ok;
+    }
+
+   private:
+    Eigen::VectorXd w;    // scratch, zero between calls
+  };
+
+}    // namespace HFRAC_NS
+}    // namespace LAMMPS_NS
+
+#endif
