@@ -3,6 +3,8 @@
 writes seeds_<mode>.json and a markdown table (mean, sd, min, max beside the paper's values).
 
     ./hfrac python examples/uniaxial/seeds.py --mode tension --n 5 --out out/seeds
+
+--reuse takes the seeds whose run already finished (several can run side by side with run.py).
 """
 import argparse
 import json
@@ -24,10 +26,16 @@ def main():
     ap.add_argument("--n", type=int, default=5)
     ap.add_argument("--pot", default="huang2013")
     ap.add_argument("--out", default=os.path.join(HERE, "out", "seeds"))
+    ap.add_argument("--reuse", action="store_true",
+                    help="take the figures of runs that already wrote uniaxial.json")
     a = ap.parse_args()
     rows = []
     for s in range(1, a.n + 1):
         out = os.path.join(a.out, f"{a.mode}_{a.pot}_{s}")
+        done = os.path.join(out, "uniaxial.json")
+        if a.reuse and os.path.exists(done):
+            rows.append(json.load(open(done)))
+            continue
         rows.append(uniaxial.main(["--mode", a.mode, "--seed", str(s), "--packing-seed", str(s),
                                    "--pot", a.pot, "--out", out, "--no-plots"]))
     paper = uniaxial.PAPER[a.mode]

@@ -59,7 +59,6 @@ static constexpr double REGULARISE = 1e-10;
 // there (its eigencomponents above TRACK x k_n); once the modifications of one assembly have
 // cost as much as a factorisation would, the matrix is factorised anew instead
 static constexpr double TRACK = 1e-3;
-static constexpr double FORCING = 1e-4;    // inexact Newton: CG stops at this share of |rhs|
 
 /* ---------------------------------------------------------------------- */
 
@@ -762,10 +761,10 @@ int FixHFRACRelax::relax_newton()
           solver->have_factor = false;
         }
       }
-      // inexact Newton: CG stops at FORCING of the residual, or below the outer tolerance.
-      // Measured: 1e-2 saves 25 % of the CG iterations of the tension test, but stalled the
-      // coupled well test (examples/flow/in.well) on a disc held by one beam and two contacts
-      const double stop = std::max(FORCING * rhs.norm(), 0.1 * tol * fscale);
+      // CG to the outer tolerance. Measured: stopping at 1e-2 or 1e-4 of |rhs| saves up to a
+      // quarter of the CG iterations of the tension test, but stalls relaxations of the
+      // compression test and of the coupled well example (discs pressed by contacts)
+      const double stop = std::max(1e-12 * rhs.norm(), 0.1 * tol * fscale);
       const double t1 = platform::walltime();
       timing[T_ASSEMBLE] += t1 - t0;
       if (assemble) ntiming[T_ASSEMBLE]++;
