@@ -67,10 +67,11 @@ def bpm_run(data, rate, dt=0.05, tag=""):
     steps = int(round(3e-3 / (rate * dt)))             # up to 0.3 % strain
     inp = os.path.join(d, "in.bpm")
     open(inp, "w").write(BPM.format(data=data, dt=dt, rate=rate, every=every, steps=steps, out=d))
+    log = os.path.join(d, "log.lammps")
     t = time.perf_counter()
-    subprocess.run(["lmp", "-in", inp, "-log", os.path.join(d, "log.lammps"), "-screen", "none"],
-                   check=True)
-    wall = time.perf_counter() - t
+    if not (REUSE and os.path.exists(log) and "Total wall time" in open(log).read()):
+        subprocess.run(["lmp", "-in", inp, "-log", log, "-screen", "none"], check=True)
+    wall = time.perf_counter() - t    # 0 for a reused run: the table uses its own cpu column
     s = np.loadtxt(os.path.join(d, "bpm.txt"), ndmin=2)
     i = int(np.argmax(s[:, 3]))
     return {"rate": rate, "peak_stress": s[i, 3], "strain_at_peak": s[i, 2],
@@ -94,7 +95,12 @@ def hfrac_run(data):
     return {"peak_stress": s[i, 1], "time_to_peak_s": s[i, 0], "time_to_50pct_drop_s": s[-1, 0]}
 
 
+REUSE = False
+
+
 def main():
+    global REUSE
+    REUSE = "--reuse" in sys.argv[1:]    # keep finished BPM runs in bench/out/bpm
     data = sample("tension_50x100", 50, 100)
     rows = []
     rate = 4e-6
