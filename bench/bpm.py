@@ -52,7 +52,7 @@ fix pulltop top move linear 0 ${{vel}} 0
 fix pullbot bottom move linear 0 $(-v_vel) 0
 fix integrate mobile nve/bpm/sphere disc
 fix hist all vector {every} v_syy
-variable drop equal (max(f_hist)-v_syy)/(abs(max(f_hist))+1e-30)
+variable drop equal (v_eyy>5e-4)*(max(f_hist)-v_syy)/(abs(max(f_hist))+1e-30)
 fix stop all halt {every} v_drop > 0.5 error continue
 fix out all print {every} "$(elapsed) $(cpu) $(v_eyy:%.8e) $(v_syy:%.8e)" file {out}/bpm.txt screen no
 thermo {every}
@@ -108,7 +108,7 @@ def main():
         rows.append(bpm_run(data, rate))
         if len(rows) > 1 and abs(rows[-1]["peak_stress"] / rows[-2]["peak_stress"] - 1) < 0.01:
             break
-        if len(rows) >= 5:
+        if len(rows) >= 6:
             break
         rate /= 2
     ours = hfrac_run(data)
