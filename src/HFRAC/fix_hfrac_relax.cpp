@@ -56,7 +56,7 @@ enum { EL_A, EL_B, EL_TLO, EL_THI, EL_KIND, EL_H, ELEM = EL_H + 36 };
 enum { KIND_BEAM, KIND_CONTACT };
 static constexpr double REGULARISE = 1e-10;
 // an element whose block moved by more than TRACK x k_n from the one in the factor is replaced
-// there (its eigencomponents above TRACK x k_n); once the modifications of one assembly have
+// there; once the modifications of one assembly have
 // cost as much as a factorisation would, the matrix is factorised anew instead
 static constexpr double TRACK = 1e-3;
 
@@ -88,10 +88,8 @@ struct FixHFRACRelax::Solver {
     return have_factor;
   }
 
-  /* factor += sign x the block H of the element (mobile indices a, b), leaving out the
-     eigencomponents below drop (relative to the largest, or absolute with a negative value);
-     false if the factor broke */
-  bool modify(int a, int b, const double *H, double sign, double drop)
+  // factor += sign x the block H of the element (mobile indices a, b); false if it broke
+  bool modify(int a, int b, const double *H, double sign)
   {
     std::vector<int> dofs, loc;
     const int idx[2] = {a, b};
@@ -109,7 +107,7 @@ struct FixHFRACRelax::Solver {
     Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(M);
     const double lmax = es.eigenvalues().cwiseAbs().maxCoeff();
     if (lmax == 0.0) return true;
-    const double floor = drop >= 0.0 ? drop * lmax : -drop;
+    const double floor = 1e-14 * lmax;
     // increases first, then decreases: the pivots stay as large as they can
     for (int pass = 0; pass < 2; pass++)
       for (int e = 0; e < m; e++) {
@@ -154,8 +152,7 @@ struct FixHFRACRelax::Solver {
       const double *e = ie != none ? &elems[ELEM * ie] : nullptr;
       for (int q = 0; q < 36; q++) dH[q] = (e ? e[EL_H + q] : 0.0) - (h ? h[EL_H + q] : 0.0);
       const double *el = e ? e : h;
-      // components below track are within what the factor may be off by anyway
-      ok = ok && modify((int) el[EL_A], (int) el[EL_B], dH, 1.0, 1e-14);
+      ok = ok && modify((int) el[EL_A], (int) el[EL_B], dH, 1.0);
       if (ldlt.work > budget) return false;    // a factorisation is cheaper than what is left
       if (h && e)
         std::copy(e, e + ELEM, &held[ELEM * ih]);
@@ -208,7 +205,7 @@ struct FixHFRACRelax::Solver {
       if (element_less(key, el)) continue;    // not there
       if (list == &elems)
         add((int) el[EL_A], (int) el[EL_B], el + EL_H, -1.0);
-      else if (have_factor && !modify((int) el[EL_A], (int) el[EL_B], el + EL_H, -1.0, 1e-14))
+      else if (have_factor && !modify((int) el[EL_A], (int) el[EL_B], el + EL_H, -1.0))
         have_factor = false;
       std::fill(el + EL_H, el + ELEM, 0.0);
     }
