@@ -28,8 +28,8 @@ double network(const std::vector<Disc> &d, const std::vector<Bond> &b, std::vect
   if (g) g->assign(3 * d.size(), 0.0);
   for (const auto &bd : b) {
     BeamResult r;
-    beam_kernel(d[bd.j].x - d[bd.i].x, d[bd.j].y - d[bd.i].y, bd.d0, bd.alpha0, d[bd.i].th,
-                d[bd.j].th, bd.c, r);
+    beam_kernel(d[bd.j].x - d[bd.i].x, d[bd.j].y - d[bd.i].y, bd.d0, std::cos(bd.alpha0),
+                std::sin(bd.alpha0), d[bd.i].th, d[bd.j].th, bd.c, r);
     e += r.energy;
     if (g) {
       (*g)[3 * bd.i] -= r.f_j[0];
@@ -89,7 +89,7 @@ TEST(BeamKernel, PureStretch)
 {
   BeamResult r;
   const double d0 = 1.1, d = 1.1 * 1.002;
-  beam_kernel(d, 0.0, d0, 0.0, 0.0, 0.0, C, r);
+  beam_kernel(d, 0.0, d0, 1.0, 0.0, 0.0, 0.0, C, r);
   const double fn = C.kn * (d - d0);
   EXPECT_NEAR(r.f_j[0], -fn, 1e-10 * fn);    // j is pulled back towards i
   EXPECT_EQ(r.f_j[1], 0.0);
@@ -104,7 +104,7 @@ TEST(BeamKernel, RelativeRotation)
   // disc j turned by phi, disc i fixed, no stretch: eq. 2 moments and eq. 1 shear force
   BeamResult r;
   const double d = 0.9, phi = 3e-3;
-  beam_kernel(d, 0.0, d, 0.0, 0.0, phi, C, r);
+  beam_kernel(d, 0.0, d, 1.0, 0.0, 0.0, phi, C, r);
   const double mi = C.ks * d * (C.Phi / 12.0 * (0.0 - phi) + 0.5 * (2.0 / 3.0 * 0.0 + phi / 3.0));
   const double mj = C.ks * d * (C.Phi / 12.0 * (phi - 0.0) + 0.5 * (2.0 / 3.0 * phi + 0.0 / 3.0));
   const double fs = C.ks * 0.5 * (0.0 + phi);
@@ -125,7 +125,7 @@ TEST(BeamKernel, TransverseShear)
   // j displaced by delta across the beam, no disc rotation: both ends see phi = -dalpha
   BeamResult r;
   const double d0 = 1.0, delta = 1e-3;
-  beam_kernel(d0, delta, d0, 0.0, 0.0, 0.0, C, r);
+  beam_kernel(d0, delta, d0, 1.0, 0.0, 0.0, 0.0, C, r);
   const double d = std::sqrt(d0 * d0 + delta * delta);
   const double dalpha = std::atan2(delta, d0);
   const double phi = -dalpha;
@@ -194,7 +194,7 @@ TEST(BeamKernel, HessianMatchesForceDifferences)
                    0.05 * u(rng)};
     auto grad = [&](const double *v, double *g) {
       BeamResult r;
-      beam_kernel(v[3] - v[0], v[4] - v[1], d0, a0, v[2], v[5], c, r);
+      beam_kernel(v[3] - v[0], v[4] - v[1], d0, std::cos(a0), std::sin(a0), v[2], v[5], c, r);
       g[0] = r.f_j[0];
       g[1] = r.f_j[1];
       g[2] = -r.t_i;    // dU/dq = -force
@@ -203,7 +203,7 @@ TEST(BeamKernel, HessianMatchesForceDifferences)
       g[5] = -r.t_j;
     };
     double H[36];
-    beam_hessian(q[3] - q[0], q[4] - q[1], d0, a0, q[2], q[5], c, H);
+    beam_hessian(q[3] - q[0], q[4] - q[1], d0, std::cos(a0), std::sin(a0), q[2], q[5], c, H);
     const double h = 1e-6;
     for (int k = 0; k < 6; k++) {
       double qp[6], qm[6], gp[6], gm[6];
@@ -222,4 +222,20 @@ TEST(BeamKernel, WrapAngle)
   EXPECT_NEAR(wrap_angle(3 * PI + 0.1), -PI + 0.1, 1e-12);
   EXPECT_NEAR(wrap_angle(-PI - 0.1), PI - 0.1, 1e-12);
   EXPECT_EQ(wrap_angle(0.25), 0.25);
+}
+
+// the short series of small_atan2 against std::atan2, on both sides of its switch at |y| = x/8
+// and in all four quadrants (where it hands over to std::atan2)
+TEST(BeamKernel, SmallAtan2)
+{
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  for (int k = 0; k < 100000; k++) {
+    const double x = std::exp(10.0 * u(rng)) * (k % 4 ? 1.0 : -1.0);
+    const double y = x * (k % 2 ? 0.2 : 0.13) * u(rng);
+    const double ref = std::atan2(y, x);
+    ASSERT_NEAR(small_atan2(y, x), ref, 4e-16 * std::fabs(ref) + 1e-300) << y << " " << x;
+  }
+  EXPECT_EQ(small_atan2(0.0, 1.0), 0.0);
+  EXPECT_EQ(small_atan2(1.0, 0.0), std::atan2(1.0, 0.0));
 }

@@ -99,6 +99,29 @@ def test_breaks_are_removed_and_become_contacts(tmp, lmps):
     assert (b[:, 3] > 1.0).all()    # every removed beam exceeded eq. 3
 
 
+def test_predictor_same_equilibria_fewer_iterations(tmp):
+    """The load-step predictor changes only where a relaxation starts: the stresses of every
+    load step agree with those of a run without it to the relaxation tolerance (tol 1e-9 of a
+    breaking force; 1e-6 relative leaves room for the condition of the lattice), and from the
+    third step on (two steps give the first increment) one Newton iteration per step is
+    enough, against two without it."""
+    data, _ = small_sample(tmp)
+    res = {}
+    for flag in ("yes", "no"):
+        d = tmp / flag
+        d.mkdir()
+        text = uniaxial(data, d, "variable steps index 12\nvariable break index no\n"
+                        "variable tol index 1e-9\n")
+        text = text.replace("hfrac/relax tol ${tol}", f"hfrac/relax predict {flag} tol ${{tol}}")
+        run_lmp(text, d, 1)
+        res[flag] = np.loadtxt(d / "stress_strain.csv", delimiter=",", skiprows=1, ndmin=2)
+    yes, no = res["yes"], res["no"]
+    assert len(yes) == len(no) == 13
+    np.testing.assert_allclose(yes[1:, 3], no[1:, 3], rtol=1e-6)
+    assert (yes[3:, 6] == 1).all(), yes[:, 6]
+    assert (no[3:, 6] >= 2).all(), no[:, 6]
+
+
 @pytest.fixture(scope="module")
 def tension(tmp_path_factory):
     """The tension example with the parameter set calibrated to E = 1.6 (see its header)."""
@@ -135,6 +158,7 @@ BAD_FIX = [
     ("fix qs all hfrac/relax tol", "Illegal fix hfrac/relax tol command: missing argument"),
     ("fix qs all hfrac/relax maxiter 0", "Fix hfrac/relax maxiter must be >= 1"),
     ("fix qs all hfrac/relax break maybe", "Expected boolean parameter instead of 'maybe'"),
+    ("fix qs all hfrac/relax predict maybe", "Expected boolean parameter instead of 'maybe'"),
 ]
 
 

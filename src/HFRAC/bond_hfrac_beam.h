@@ -63,6 +63,12 @@ class BondHFRACBeam : public Bond {
 
   // per bond list entry: constants and reference geometry (they cost hashes, logs, atan2)
   std::vector<HFRAC_NS::BeamInput> cache;
+  struct CacheKey {
+    tagint lo, hi;
+    int type;
+    bool operator==(const CacheKey &o) const { return lo == o.lo && hi == o.hi && type == o.type; }
+  };
+  std::vector<CacheKey> cache_key;    // the bond of each cache entry
   bigint cache_ncalls;
   std::vector<double> rotation;    // per local and ghost disc (prepare_rotations): one atan2 per
                                    // disc instead of two per bond

@@ -24,9 +24,11 @@
 #include "comm.h"
 #include "domain.h"
 #include "error.h"
+#include "fix_store_atom.h"
 #include "force.h"
 #include "hfrac_beam_kernel.h"
 #include "hfrac_ldlt.h"
+#include "math_const.h"
 #include "memory.h"
 #include "modify.h"
 #include "neigh_list.h"
@@ -47,6 +49,7 @@
 
 using namespace LAMMPS_NS;
 using namespace FixConst;
+using MathConst::MY_PI;
 using namespace HFRAC_NS;
 
 static constexpr int NVECTOR = 7;
@@ -58,7 +61,7 @@ static constexpr double REGULARISE = 1e-10;
 // an element whose block moved by more than TRACK x k_n from the one in the factor is replaced
 // there; once the modifications of one assembly have
 // cost as much as a factorisation would, the matrix is factorised anew instead
-static constexpr double TRACK = 1e-3;
+static constexpr double TRACK = 3e-3;
 
 /* ---------------------------------------------------------------------- */
 
@@ -226,6 +229,7 @@ struct FixHFRACRelax::Solver {
       r -= alpha * Kp;
       nlinear++;
       if (r.norm() <= stop) return true;
+      if (k + 1 == maxit) break;
       z = ldlt.solve(r);
       const double rz_new = r.dot(z);
       p = z + (rz_new / rz) * p;
@@ -321,7 +325,8 @@ struct FixHFRACRelax::Solver {
 
 FixHFRACRelax::FixHFRACRelax(LAMMPS *_lmp, int narg, char **arg) :
     Fix(_lmp, narg, arg), logname(nullptr), logfp(nullptr), beam(nullptr), contact(nullptr),
-    solver(nullptr), reneighbor_next(false), fscale(1.0), lscale(1.0), nmobile(0), nbroken(0),
+    solver(nullptr), reneighbor_next(false), store(nullptr), id_store(nullptr), have_prev(false),
+    have_incr(false), natoms_prev(0), fscale(1.0), lscale(1.0), nmobile(0), nbroken(0),
     step_breaks(0), step_relax(0), step_iter(0), step_linear(0), step_factor(0), last_iter(0),
     last_residual(0.0), worst_tag(0)
 {
@@ -331,6 +336,7 @@ FixHFRACRelax::FixHFRACRelax(LAMMPS *_lmp, int narg, char **arg) :
   maxbreak = 1000000000;
   setupflag = 1;
   refactor_iters = 30;
+  predictflag = 1;
   tol = 1e-6;
   dtmax = 0.0;
 
@@ -369,6 +375,9 @@ FixHFRACRelax::FixHFRACRelax(LAMMPS *_lmp, int narg, char **arg) :
     } else if (strcmp(arg[iarg], "setup") == 0) {
       need("setup");
       setupflag = utils::logical(FLERR, arg[iarg + 1], false, lmp);
+    } else if (strcmp(arg[iarg], "predict") == 0) {
+      need("predict");
+      predictflag = utils::logical(FLERR, arg[iarg + 1], false, lmp);
     } else if (strcmp(arg[iarg], "refactor") == 0) {
       need("refactor");
       refactor_iters = utils::inumeric(FLERR, arg[iarg + 1], false, lmp);
@@ -416,6 +425,16 @@ FixHFRACRelax::~FixHFRACRelax()
   if (logfp) fclose(logfp);
   delete[] logname;
   delete solver;
+  if (id_store && modify->nfix) modify->delete_fix(id_store);
+  delete[] id_store;
+}
+
+void FixHFRACRelax::post_constructor()
+{
+  if (!predictflag) return;
+  id_store = utils::strdup(std::string(id) + "_FIX_HFRAC_RELAX_STORE");
+  store = dynamic_cast<FixStoreAtom *>(
+      modify->add_fix(fmt::format("{} all STORE/ATOM 6 0 0 0", id_store)));
 }
 
 int FixHFRACRelax::setmask()
@@ -430,6 +449,10 @@ void FixHFRACRelax::init()
   beam = dynamic_cast<BondHFRACBeam *>(force->bond);
   if (!beam) error->all(FLERR, "Fix hfrac/relax requires bond_style hfrac/beam");
   contact = force->pair ? dynamic_cast<PairHFRACContact *>(force->pair) : nullptr;
+  if (predictflag) {
+    store = dynamic_cast<FixStoreAtom *>(modify->get_fix_by_id(id_store));
+    if (!store) error->all(FLERR, "Fix hfrac/relax could not find its fix STORE/ATOM {}", id_store);
+  }
   if (force->pair && !contact)
     error->all(FLERR, "Fix hfrac/relax supports pair_style hfrac/contact only, not {}",
                force->pair_style);
@@ -466,12 +489,86 @@ void FixHFRACRelax::setup(int vflag)
 
   step_breaks = step_relax = step_iter = step_linear = step_factor = 0;
   if (setupflag) relax_and_break(vflag);
+  have_prev = have_incr = false;    // the state may have been changed between runs
+  remember(false);
 }
 
 void FixHFRACRelax::post_force(int vflag)
 {
   step_breaks = step_relax = step_iter = step_linear = step_factor = 0;
-  relax_and_break(vflag);
+  predict();
+  const int nb = relax_and_break(vflag);
+  remember(nb == 0);
+}
+
+/* ----------------------------------------------------------------------
+   Load-step predictor. Between breaks the response to a load step is smooth, so when the held
+   discs were moved by s times their increment of the last step (fix move at a constant rate:
+   s = 1), the discs of the group are moved by s times their own last increment before the
+   relaxation. Measured on the tension test (bench/README.md): one Newton iteration per load
+   step instead of two. Not done after a step with breaks, whose increment holds the
+   response to them, nor when the held discs moved otherwise or not at all (e.g. a load
+   applied by forces).
+------------------------------------------------------------------------- */
+
+void FixHFRACRelax::predict()
+{
+  if (!store || !have_incr || atom->natoms != natoms_prev) return;
+  double **x = atom->x, **a = store->astore;
+  int *mask = atom->mask;
+  double loc[3] = {0.0, 0.0, 0.0}, tot[3];    // h.d, d.d, h.h over the held discs
+  for (int i = 0; i < atom->nlocal; i++)
+    if (!(mask[i] & groupbit)) {
+      double h[3] = {x[i][0] - a[i][0], x[i][1] - a[i][1], 0.0};
+      domain->minimum_image(h);
+      loc[0] += h[0] * a[i][3] + h[1] * a[i][4];
+      loc[1] += a[i][3] * a[i][3] + a[i][4] * a[i][4];
+      loc[2] += h[0] * h[0] + h[1] * h[1];
+    }
+  MPI_Allreduce(loc, tot, 3, MPI_DOUBLE, MPI_SUM, world);
+  if (!(tot[1] > 0.0) || !(tot[2] > 0.0)) return;
+  const double s = tot[0] / tot[1];
+  // the held discs moved by s times their last increment, to rounding
+  loc[0] = 0.0;
+  for (int i = 0; i < atom->nlocal; i++)
+    if (!(mask[i] & groupbit)) {
+      double h[3] = {x[i][0] - a[i][0], x[i][1] - a[i][1], 0.0};
+      domain->minimum_image(h);
+      const double ex = h[0] - s * a[i][3], ey = h[1] - s * a[i][4];
+      loc[0] += ex * ex + ey * ey;
+    }
+  double dev;
+  MPI_Allreduce(loc, &dev, 1, MPI_DOUBLE, MPI_SUM, world);
+  if (dev > 1e-12 * tot[2] || std::fabs(s) > 2.0) return;
+  for (int i = 0; i < atom->nlocal; i++)
+    if (mask[i] & groupbit) {
+      x[i][0] += s * a[i][3];
+      x[i][1] += s * a[i][4];
+      rotate(i, s * a[i][5]);
+    }
+}
+
+// the state at the end of a step, and its increment over the step if valid
+void FixHFRACRelax::remember(bool increment_valid)
+{
+  if (!store) return;
+  double **x = atom->x, **a = store->astore;
+  have_incr = increment_valid && have_prev && atom->natoms == natoms_prev;
+  for (int i = 0; i < atom->nlocal; i++) {
+    const double th = quat_angle_z(atom->quat[i]);
+    if (have_incr) {
+      double d[3] = {x[i][0] - a[i][0], x[i][1] - a[i][1], 0.0};
+      domain->minimum_image(d);
+      a[i][3] = d[0];
+      a[i][4] = d[1];
+      a[i][5] = std::remainder(th - a[i][2], 2.0 * MY_PI);
+    }
+    a[i][0] = x[i][0];
+    a[i][1] = x[i][1];
+    a[i][2] = th;
+  }
+  have_prev = true;
+  natoms_prev = atom->natoms;
 }
 
 /* ---------------------------------------------------------------------- */
@@ -645,7 +742,7 @@ void FixHFRACRelax::assemble_local(std::vector<double> &elems)
     int lo, hi;
     beam->bond_input(n, in, lo, hi);
     if (!newton_bond && lo >= nlocal) continue;    // the bond is also on the rank owning lo
-    beam_hessian(in.rx, in.ry, in.d0, in.alpha0, in.dth_i, in.dth_j, in.c, el + EL_H);
+    beam_hessian(in.rx, in.ry, in.d0, in.ux0, in.uy0, in.dth_i, in.dth_j, in.c, el + EL_H);
     push(lo, hi, KIND_BEAM);
   }
 
@@ -758,9 +855,11 @@ int FixHFRACRelax::relax_newton()
           solver->have_factor = false;
         }
       }
-      // CG to the outer tolerance. Measured: stopping at 1e-2 or 1e-4 of |rhs| saves up to a
-      // quarter of the CG iterations of the tension test, but stalls relaxations of the
-      // compression test and of the coupled well example (discs pressed by contacts)
+      // CG to the outer tolerance. Measured: stopping at 1e-2 of |rhs| (with a floor at a
+      // tenth of tol) takes the tension test from 3.7 s to 2.9 s with the same beams, but
+      // changed the coupled well test's equilibria (14 beams instead of 13 at tol 1e-8, and a
+      // stall into garbage with another tracking threshold): near discs that lost their beams
+      // the matrix is nearly singular, and an inexact step there picks a different path.
       const double stop = std::max(1e-12 * rhs.norm(), 0.1 * tol * fscale);
       const double t1 = platform::walltime();
       timing[T_ASSEMBLE] += t1 - t0;

@@ -40,6 +40,7 @@ class FixHFRACRelax : public Fix {
   void write_restart(FILE *) override;
   void restart(char *) override;
   void post_run() override;
+  void post_constructor() override;
 
   // relax; then remove the most overloaded beam and relax again until no beam exceeds eq. 3
   // (at most maxbreak removals); returns the number of beams removed
@@ -52,7 +53,7 @@ class FixHFRACRelax : public Fix {
 
  protected:
   enum { NEWTON, FIRE, CG };
-  int method, breakflag, maxiter, maxbreak, setupflag, refactor_iters;
+  int method, breakflag, maxiter, maxbreak, setupflag, refactor_iters, predictflag;
   double tol, dtmax;
   char *logname;
   FILE *logfp;
@@ -67,6 +68,15 @@ class FixHFRACRelax : public Fix {
   std::vector<int> mobile_index;    // tag -> mobile atom number, -1 if held (Newton only)
   int nmobile;
   std::vector<double> lbuf, gbuf;    // communication buffers
+
+  // load-step predictor: per atom the state at the end of the last step and the increment of
+  // that step (x, y, theta each), kept by an internal fix STORE/ATOM
+  class FixStoreAtom *store;
+  char *id_store;
+  bool have_prev, have_incr;
+  bigint natoms_prev;
+  void predict();
+  void remember(bool increment_valid);
 
   // statistics: per step and in total
   bigint nbroken;
