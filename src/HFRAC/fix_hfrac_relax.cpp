@@ -325,8 +325,8 @@ struct FixHFRACRelax::Solver {
 
 FixHFRACRelax::FixHFRACRelax(LAMMPS *_lmp, int narg, char **arg) :
     Fix(_lmp, narg, arg), logname(nullptr), logfp(nullptr), beam(nullptr), contact(nullptr),
-    solver(nullptr), reneighbor_next(false), store(nullptr), id_store(nullptr), have_prev(false),
-    have_incr(false), natoms_prev(0), fscale(1.0), lscale(1.0), nmobile(0), nbroken(0),
+    solver(nullptr), reneighbor_next(false), fscale(1.0), lscale(1.0), nmobile(0), store(nullptr),
+    id_store(nullptr), have_prev(false), have_incr(false), natoms_prev(0), nbroken(0),
     step_breaks(0), step_relax(0), step_iter(0), step_linear(0), step_factor(0), last_iter(0),
     last_residual(0.0), worst_tag(0)
 {
