@@ -58,10 +58,16 @@ static constexpr int NVECTOR = 7;
 enum { EL_A, EL_B, EL_TLO, EL_THI, EL_KIND, EL_H, ELEM = EL_H + 36 };
 enum { KIND_BEAM, KIND_CONTACT };
 static constexpr double REGULARISE = 1e-10;
-// an element whose block moved by more than TRACK x k_n from the one in the factor is replaced
-// there; once the modifications of one assembly have
-// cost as much as a factorisation would, the matrix is factorised anew instead
-static constexpr double TRACK = 3e-3;
+/* An element whose block moved by more than TRACK x k_n, or by more than TRACK_REL of its own
+   largest entry (a light contact, whose stiffness grows from zero), from the one in the
+   factor is replaced there; once the modifications of one assembly have cost as much as a
+   factorisation would, the matrix is factorised anew instead. Measured (tension test, one run
+   each, while K was still filled from the new elements): TRACK 3e-3 takes 4.1 s against 4.6 s at 1e-3 and 4.3-4.5 s at 1e-2 and above; a
+   20 x 40 compression test 8.6 s against 18 s. Without TRACK_REL, a matrix filled from the
+   factor's elements (see relax_newton) made the coupled well test stall next to discs that
+   lost their beams; with TRACK_REL from 3e-3 to 3e-2 it gives the same 13 beams as an
+   exact solve. */
+static constexpr double TRACK = 3e-3, TRACK_REL = 1e-2;
 
 /* ---------------------------------------------------------------------- */
 
@@ -80,6 +86,7 @@ struct FixHFRACRelax::Solver {
   SpMat K;
   ModifiableLDLT ldlt;    // rank-one modifications (hfrac_ldlt.h)
   bool have_factor = false, have_pattern = false;
+  bool k_held = false;          // K was filled from held (the factor's elements), not from elems
   std::vector<double> elems;    // the elements K holds, sorted (element_less)
   std::vector<double> held;     // the elements the factor holds, sorted
 
@@ -87,7 +94,7 @@ struct FixHFRACRelax::Solver {
   {
     ldlt.factorize(K);
     have_factor = (ldlt.info() == Eigen::Success);
-    held = elems;
+    if (!k_held) held = elems;    // else K already holds the elements of held
     return have_factor;
   }
 
@@ -138,9 +145,12 @@ struct FixHFRACRelax::Solver {
       } else if (e && (!h || element_less(e, h))) {
         changed.emplace_back(none, j++);
       } else {
-        double d = 0.0;
-        for (int q = EL_H; q < ELEM; q++) d = std::max(d, std::fabs(e[q] - h[q]));
-        if (d > track) changed.emplace_back(i, j);
+        double d = 0.0, m = 0.0;
+        for (int q = EL_H; q < ELEM; q++) {
+          d = std::max(d, std::fabs(e[q] - h[q]));
+          m = std::max(m, std::fabs(e[q]));
+        }
+        if (d > track || d > TRACK_REL * m) changed.emplace_back(i, j);
         i++;
         j++;
       }
@@ -206,9 +216,8 @@ struct FixHFRACRelax::Solver {
       if (lo == n) continue;
       double *el = &(*list)[ELEM * lo];
       if (element_less(key, el)) continue;    // not there
-      if (list == &elems)
-        add((int) el[EL_A], (int) el[EL_B], el + EL_H, -1.0);
-      else if (have_factor && !modify((int) el[EL_A], (int) el[EL_B], el + EL_H, -1.0))
+      if (list == (k_held ? &held : &elems)) add((int) el[EL_A], (int) el[EL_B], el + EL_H, -1.0);
+      if (list == &held && have_factor && !modify((int) el[EL_A], (int) el[EL_B], el + EL_H, -1.0))
         have_factor = false;
       std::fill(el + EL_H, el + ELEM, 0.0);
     }
@@ -848,11 +857,22 @@ int FixHFRACRelax::relax_newton()
         for (size_t k = 0; k < nel; k++)
           std::copy(&gbuf[ELEM * order[k]], &gbuf[ELEM * order[k]] + ELEM, &elems[ELEM * k]);
         const double reg = REGULARISE * beam->mean_kn();
-        if (!solver->have_pattern || !solver->fill(nmobile, elems, nel, reg)) {
-          solver->build_pattern(nmobile, elems, nel);
-          solver->fill(nmobile, elems, nel, reg);
-        } else if (solver->have_factor && !solver->follow(TRACK * beam->mean_kn())) {
+        // K is filled from the elements the factor holds when the factor could follow the new
+        // ones: CG then converges in one iteration, and the Newton matrix differs from the
+        // tangent by the untracked changes only (below TRACK k_n and TRACK_REL of each
+        // element), less than the nonlinearity a Newton step leaves. Measured on the tension
+        // test: 453 instead of 832 CG iterations, 2.96 s instead of 3.45 s, the same beams.
+        solver->k_held = false;
+        if (solver->have_pattern && solver->have_factor &&
+            solver->follow(TRACK * beam->mean_kn()) &&
+            solver->fill(nmobile, solver->held, solver->held.size() / ELEM, reg)) {
+          solver->k_held = true;
+        } else {
           solver->have_factor = false;
+          if (!solver->have_pattern || !solver->fill(nmobile, elems, nel, reg)) {
+            solver->build_pattern(nmobile, elems, nel);
+            solver->fill(nmobile, elems, nel, reg);
+          }
         }
       }
       // CG to the outer tolerance. Measured: stopping at 1e-2 of |rhs| (with a floor at a
