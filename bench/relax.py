@@ -65,19 +65,24 @@ def sample(name, width, height, seed=1):
 
 def error(args):
     data = sample("tension_50x100", 50, 100)
-    ref_dir = os.path.join(OUT, "error", "reference")
-    wall = lmp_run(ref_dir, {"data": data, "tol": 1e-10, "de": 5e-6, "steps": 2000})
+    # the reference cuts every load step back to the load of its first break (rewind), so its
+    # peak is not sampled on the strain grid
+    ref_dir = os.path.join(OUT, "error", "reference_rewind")
+    wall = lmp_run(ref_dir, {"data": data, "tol": 1e-10, "de": 5e-6, "steps": 2000,
+                             "rewind": "yes"})
     ref = peak(ref_dir)
     ref["wall_time_s"] = wall
     cases = [("tol", t, {"tol": t, "de": 2e-5}) for t in (1e-2, 1e-3, 1e-4, 1e-6, 1e-8)]
     cases += [("load step", d, {"tol": 1e-6, "de": d}) for d in (1e-4, 5e-5, 2e-5, 1e-5)]
+    cases += [("load step, rewind", d, {"tol": 1e-6, "de": d, "rewind": "yes"})
+              for d in (2e-4, 1e-4, 5e-5, 2e-5)]
     small = sample("tension_20x40", 20, 40, seed=2)
     sref_dir = os.path.join(OUT, "error", "reference_small")
     swall = lmp_run(sref_dir, {"data": small, "tol": 1e-10, "de": 2e-5})
     sref = peak(sref_dir)
     rows = []
     for kind, value, var in cases:
-        d = os.path.join(OUT, "error", f"{kind.replace(' ', '_')}_{value:g}")
+        d = os.path.join(OUT, "error", f"{kind.replace(' ', '_').replace(',', '')}_{value:g}")
         w = lmp_run(d, {"data": data, "steps": 2000, **var})
         rows.append(row(kind, value, "50x100", w, peak(d), ref))
     for m in ("newton", "fire", "cg"):
@@ -90,7 +95,7 @@ def error(args):
         table.append(f"| {r['knob']} | {r['value']} | {r['sample']} | {r['wall_time_s']:.2f} | "
                      f"{r['peak_stress_error']:.2e} | {r['strain_at_peak_error']:.2e} | "
                      f"{r['broken_at_peak_diff']} | {r['broken_total_diff']} |")
-    table.append(f"\nReference runs (tol 1e-10): 50x100 with load step 5e-6 took {wall:.1f} s, "
+    table.append(f"\nReference runs (tol 1e-10): 50x100 with load step 5e-6 and rewind took {wall:.1f} s, "
                  f"20x40 with load step 2e-5 took {swall:.1f} s.")
     write("error", {"reference": ref, "reference_small": sref, "rows": rows}, table)
     plot_error(rows)
@@ -109,7 +114,7 @@ def plot_error(rows):
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     fig, ax = plt.subplots(figsize=(6, 4))
-    for kind, mk in (("tol", "o-"), ("load step", "s-")):
+    for kind, mk in (("tol", "o-"), ("load step", "s-"), ("load step, rewind", "^-")):
         r = [x for x in rows if x["knob"] == kind]
         ax.loglog([x["wall_time_s"] for x in r], [max(x["peak_stress_error"], 1e-12) for x in r], mk,
                   label=kind)

@@ -65,16 +65,18 @@ def uniaxial(data, out, extra=""):
             + open(os.path.join(UNIAXIAL, "in.uniaxial")).read())
 
 
-def test_break_sequence_independent_of_ranks(tmp):
+@pytest.mark.parametrize("rewind", ["no", "yes"])
+def test_break_sequence_independent_of_ranks(tmp, rewind):
     """The same beams break in the same order for 1, 2 and 4 ranks, at the example's default
-    tolerance. Forces are summed in an order that depends on the decomposition, so relaxed
-    states agree to roundoff only, and tau to a few ulps times the condition of the relaxation."""
+    tolerance, with and without rewind. Forces are summed in an order that depends on the
+    decomposition, so relaxed states agree to roundoff only, and tau to a few ulps times the
+    condition of the relaxation."""
     data, _ = small_sample(tmp)
     seqs = {}
     for np_ in (1, 2, 4):
         d = tmp / f"np{np_}"
         d.mkdir()
-        run_lmp(uniaxial(data, d), d, np_)
+        run_lmp(uniaxial(data, d, f"variable rewind index {rewind}\n"), d, np_)
         b = np.loadtxt(d / "breaks.txt", ndmin=2)
         seqs[np_] = b
     assert len(seqs[1]) > 20
@@ -122,6 +124,28 @@ def test_predictor_same_equilibria_fewer_iterations(tmp):
     assert (no[3:, 6] >= 2).all(), no[:, 6]
 
 
+def test_rewind_peak_independent_of_load_step(tmp):
+    """With rewind, every break happens at the load at which its beam reaches tau = 1, so the
+    peak of the tension test no longer depends on the load step: the same peak (to 1e-4,
+    room for tau's tolerance of 10 tol and the curvature of the path over a step) and the same
+    beams at the peak for load steps 2e-5 and 1e-4, a 5x coarser grid that without rewind puts
+    the peak anywhere within a step (8 % of the strain at the peak)."""
+    data, _ = small_sample(tmp)
+    peaks = {}
+    for de in ("2e-5", "1e-4"):
+        d = tmp / f"de{de}"
+        d.mkdir()
+        run_lmp(uniaxial(data, d, f"variable de index {de}\nvariable rewind index yes\n"), d, 1)
+        s = np.loadtxt(d / "stress_strain.csv", delimiter=",", skiprows=1, ndmin=2)
+        ip = int(np.argmax(s[:, 3]))
+        assert 0.0 < s[ip, 8] < 1.0             # the peak step was cut back ...
+        assert s[ip + 1, 8] == 0.0 and s[ip + 1, 5] > 0    # ... and its beams break next
+        assert (s[1:, 5][s[1:, 8] > 0.0] == 0).all()    # beams break only at a kept load
+        peaks[de] = (s[ip, 3], s[ip, 4])
+    assert peaks["1e-4"][0] == pytest.approx(peaks["2e-5"][0], rel=1e-4)
+    assert peaks["1e-4"][1] == peaks["2e-5"][1]
+
+
 @pytest.fixture(scope="module")
 def tension(tmp_path_factory):
     """The tension example with the parameter set calibrated to E = 1.6 (see its header)."""
@@ -159,6 +183,7 @@ BAD_FIX = [
     ("fix qs all hfrac/relax maxiter 0", "Fix hfrac/relax maxiter must be >= 1"),
     ("fix qs all hfrac/relax break maybe", "Expected boolean parameter instead of 'maybe'"),
     ("fix qs all hfrac/relax predict maybe", "Expected boolean parameter instead of 'maybe'"),
+    ("fix qs all hfrac/relax rewind 2", "Expected boolean parameter instead of '2'"),
 ]
 
 

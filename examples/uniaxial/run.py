@@ -37,7 +37,7 @@ def run(args):
     var = {"data": data, "seed": args.seed, "sign": 1 if args.mode == "tension" else -1,
            "de": args.de, "steps": args.steps, "tol": args.tol, "method": args.method,
            "compress": args.compression, "out": args.out, "potdir": os.path.join(TOP, "potentials"),
-           "pot": args.pot, "maxiter": args.maxiter}
+           "pot": args.pot, "maxiter": args.maxiter, "rewind": args.rewind}
     cmd = sum((["-var", k, str(v)] for k, v in var.items()), [])
     log = os.path.join(args.out, "log.lammps")
     t0 = time.perf_counter()
@@ -67,7 +67,7 @@ def analyse(args, wall):
            "post_peak_drop": float((peak - sign * syy[-1]) / peak),
            "seed": args.seed, "packing_seed": args.packing_seed, "de": args.de, "tol": args.tol,
            "method": args.method, "compression_in_eq3": args.compression, "ranks": args.np,
-           "pot": args.pot, "maxiter": args.maxiter,
+           "pot": args.pot, "maxiter": args.maxiter, "rewind": args.rewind,
            "unconverged_relaxations": unconverged(args.out)}
     with open(os.path.join(args.out, "uniaxial.json"), "w") as f:
         json.dump(res, f, indent=1)
@@ -156,6 +156,8 @@ def main(argv=None):
     ap.add_argument("--pot", default="huang2013", help="parameter set in potentials/")
     ap.add_argument("--maxiter", type=int, default=None,
                     help="Newton iterations per relaxation (default 100; compression 20)")
+    ap.add_argument("--rewind", default="no",
+                    help="cut a load step back to the load at which the first beam fails")
     ap.add_argument("--np", type=int, default=1)
     ap.add_argument("--no-plots", action="store_true")
     ap.add_argument("--out", default=os.path.join(HERE, "out"))

@@ -52,7 +52,7 @@ using namespace FixConst;
 using MathConst::MY_PI;
 using namespace HFRAC_NS;
 
-static constexpr int NVECTOR = 7;
+static constexpr int NVECTOR = 8;
 // element: two mobile indices (-1: held), the tag pair, the kind (beam or contact), a 6 x 6
 // block ordered (lower tag, higher tag)
 enum { EL_A, EL_B, EL_TLO, EL_THI, EL_KIND, EL_H, ELEM = EL_H + 36 };
@@ -335,9 +335,10 @@ struct FixHFRACRelax::Solver {
 FixHFRACRelax::FixHFRACRelax(LAMMPS *_lmp, int narg, char **arg) :
     Fix(_lmp, narg, arg), logname(nullptr), logfp(nullptr), beam(nullptr), contact(nullptr),
     solver(nullptr), reneighbor_next(false), fscale(1.0), lscale(1.0), nmobile(0), store(nullptr),
-    id_store(nullptr), have_prev(false), have_incr(false), natoms_prev(0), nbroken(0),
-    step_breaks(0), step_relax(0), step_iter(0), step_linear(0), step_factor(0), last_iter(0),
-    last_residual(0.0), worst_tag(0)
+    id_store(nullptr), have_prev(false), have_incr(false), natoms_prev(0), pending(false),
+    end_tau(2.0), last_tau(0.0), step_lambda(1.0), rewind_iters(0), nbroken(0), step_breaks(0),
+    step_relax(0), step_iter(0), step_linear(0), step_factor(0), last_iter(0), last_residual(0.0),
+    worst_tag(0)
 {
   method = NEWTON;
   breakflag = 1;
@@ -346,6 +347,7 @@ FixHFRACRelax::FixHFRACRelax(LAMMPS *_lmp, int narg, char **arg) :
   setupflag = 1;
   refactor_iters = 30;
   predictflag = 1;
+  rewindflag = 0;
   tol = 1e-6;
   dtmax = 0.0;
 
@@ -387,6 +389,9 @@ FixHFRACRelax::FixHFRACRelax(LAMMPS *_lmp, int narg, char **arg) :
     } else if (strcmp(arg[iarg], "predict") == 0) {
       need("predict");
       predictflag = utils::logical(FLERR, arg[iarg + 1], false, lmp);
+    } else if (strcmp(arg[iarg], "rewind") == 0) {
+      need("rewind");
+      rewindflag = utils::logical(FLERR, arg[iarg + 1], false, lmp);
     } else if (strcmp(arg[iarg], "refactor") == 0) {
       need("refactor");
       refactor_iters = utils::inumeric(FLERR, arg[iarg + 1], false, lmp);
@@ -440,10 +445,12 @@ FixHFRACRelax::~FixHFRACRelax()
 
 void FixHFRACRelax::post_constructor()
 {
-  if (!predictflag) return;
+  if (!predictflag && !rewindflag) return;
+  // per atom: state at the end of the last step (x, y, theta), its increment, and the state
+  // at the full load of a step that rewind cuts back
   id_store = utils::strdup(std::string(id) + "_FIX_HFRAC_RELAX_STORE");
   store = dynamic_cast<FixStoreAtom *>(
-      modify->add_fix(fmt::format("{} all STORE/ATOM 6 0 0 0", id_store)));
+      modify->add_fix(fmt::format("{} all STORE/ATOM 9 0 0 0", id_store)));
 }
 
 int FixHFRACRelax::setmask()
@@ -458,7 +465,7 @@ void FixHFRACRelax::init()
   beam = dynamic_cast<BondHFRACBeam *>(force->bond);
   if (!beam) error->all(FLERR, "Fix hfrac/relax requires bond_style hfrac/beam");
   contact = force->pair ? dynamic_cast<PairHFRACContact *>(force->pair) : nullptr;
-  if (predictflag) {
+  if (predictflag || rewindflag) {
     store = dynamic_cast<FixStoreAtom *>(modify->get_fix_by_id(id_store));
     if (!store) error->all(FLERR, "Fix hfrac/relax could not find its fix STORE/ATOM {}", id_store);
   }
@@ -505,9 +512,103 @@ void FixHFRACRelax::setup(int vflag)
 void FixHFRACRelax::post_force(int vflag)
 {
   step_breaks = step_relax = step_iter = step_linear = step_factor = 0;
-  predict();
+  step_lambda = 1.0;
+  if (pending) {    // the beams that the last step's load overloaded break now, at that load
+    pending = false;
+    step_lambda = 0.0;
+    set_state(0.0);
+    relax_and_break(vflag);
+    remember(false);
+    return;
+  }
+  if (predictflag) predict();
+  if (rewindflag && breakflag && store && have_prev && atom->natoms == natoms_prev &&
+      end_tau <= 1.0) {
+    last_iter = relax();
+    int64_t key;
+    const double tau1 = worst_beam(key);
+    if (tau1 > 1.0) {
+      rewind_load(tau1);
+      pending = true;
+      finish_step(vflag);
+      end_tau = 2.0;
+      remember(true);
+      return;
+    }
+  }
   const int nb = relax_and_break(vflag);
   remember(nb == 0);
+}
+
+/* ----------------------------------------------------------------------
+   Rewind. Between breaks the response is quasi-linear in the load, so the load at which the
+   first beam reaches tau = 1 lies on the path X(lambda) = X0 + lambda (X1 - X0) between the
+   state at the end of the last step (X0, all atoms, held ones included) and the relaxed state
+   at this step's full load (X1). The root of max tau(lambda) = 1 is found by regula falsi
+   (Illinois), relaxing at each trial lambda; the step ends at the smallest lambda found with
+   max tau in (1, 1 + TAU_TOL]. Only loads applied by moving discs outside the group are cut
+   back this way.
+------------------------------------------------------------------------- */
+
+void FixHFRACRelax::rewind_load(double tau1)
+{
+  double **x = atom->x, **a = store->astore;
+  for (int i = 0; i < atom->nlocal; i++) {
+    a[i][6] = x[i][0];
+    a[i][7] = x[i][1];
+    a[i][8] = quat_angle_z(atom->quat[i]);
+  }
+  // tau's error from a relaxation to tol is about 2 tol
+  const double TAU_TOL = std::max(1e-9, 10.0 * tol);
+  double lo = 0.0, glo = end_tau - 1.0, hi = 1.0, ghi = tau1 - 1.0, at = 1.0;
+  int side = 0;
+  rewind_iters = 0;
+  for (int k = 0; k < 50 && ghi > TAU_TOL && hi - lo > 1e-12; k++) {
+    double lam = lo - glo * (hi - lo) / (ghi - glo);
+    lam = std::min(std::max(lam, lo + 1e-3 * (hi - lo)), hi - 1e-3 * (hi - lo));
+    set_state(lam);
+    last_iter = relax();
+    rewind_iters++;
+    at = lam;
+    int64_t key;
+    const double g = worst_beam(key) - 1.0;
+    if (g > 0.0) {
+      hi = lam;
+      ghi = g;
+      if (side == 1) glo *= 0.5;
+      side = 1;
+    } else {
+      lo = lam;
+      glo = g;
+      if (side == -1) ghi *= 0.5;
+      side = -1;
+    }
+  }
+  if (at != hi) {
+    set_state(hi);
+    last_iter = relax();
+    rewind_iters++;
+  }
+  step_lambda = hi;
+}
+
+// every local atom to X0 + lambda (X1 - X0) (lambda = 0: to X0)
+void FixHFRACRelax::set_state(double lambda)
+{
+  double **x = atom->x, **a = store->astore;
+  for (int i = 0; i < atom->nlocal; i++) {
+    double d[3] = {0.0, 0.0, 0.0};
+    double dth = 0.0;
+    if (lambda != 0.0) {
+      d[0] = a[i][6] - a[i][0];
+      d[1] = a[i][7] - a[i][1];
+      domain->minimum_image(d);
+      dth = std::remainder(a[i][8] - a[i][2], 2.0 * MY_PI);
+    }
+    x[i][0] = a[i][0] + lambda * d[0];
+    x[i][1] = a[i][1] + lambda * d[1];
+    rotate(i, a[i][2] + lambda * dth - quat_angle_z(atom->quat[i]));
+  }
 }
 
 /* ----------------------------------------------------------------------
@@ -586,10 +687,19 @@ int FixHFRACRelax::relax_and_break(int vflag)
 {
   int nb = 0;
   last_iter = relax();
-  while (breakflag && nb < maxbreak && break_worst()) {
+  bool more = false;
+  while (breakflag && nb < maxbreak && (more = break_worst())) {
     nb++;
     last_iter = relax();
   }
+  // the largest tau left, if the loop found it (else unknown: 2)
+  end_tau = (breakflag && !more) ? last_tau : 2.0;
+  finish_step(vflag);
+  return nb;
+}
+
+void FixHFRACRelax::finish_step(int vflag)
+{
   energy_force(vflag, true);    // leave forces and virial of the final state for output
   last_residual = residual();
   // velocities were scratch space of the force-only methods
@@ -598,7 +708,6 @@ int FixHFRACRelax::relax_and_break(int vflag)
       atom->v[i][0] = atom->v[i][1] = atom->v[i][2] = 0.0;
       atom->omega[i][0] = atom->omega[i][1] = atom->omega[i][2] = 0.0;
     }
-  return nb;
 }
 
 int FixHFRACRelax::relax()
@@ -1115,7 +1224,9 @@ int FixHFRACRelax::relax_cg()
    (ties: the lower tag pair), removed on every rank
 ------------------------------------------------------------------------- */
 
-bool FixHFRACRelax::break_worst()
+// the largest tau over all ranks, and its beam as lower tag x (max tag + 1) + higher tag (ties:
+// the lowest); also kept in last_tau
+double FixHFRACRelax::worst_beam(int64_t &kall)
 {
   tagint *tag = atom->tag;
   int **bondlist = neighbor->bondlist;
@@ -1136,10 +1247,22 @@ bool FixHFRACRelax::break_worst()
   }
   double tall;
   MPI_Allreduce(&taumax, &tall, 1, MPI_DOUBLE, MPI_MAX, world);
-  if (!(tall > 1.0)) return false;
   if (taumax != tall) key = INT64_MAX;
-  int64_t kall;
   MPI_Allreduce(&key, &kall, 1, MPI_INT64_T, MPI_MIN, world);
+  last_tau = tall;
+  return tall;
+}
+
+bool FixHFRACRelax::break_worst()
+{
+  tagint *tag = atom->tag;
+  int **bondlist = neighbor->bondlist;
+  const int64_t base = (int64_t) atom->map_tag_max + 1;
+  BeamResult res;
+  int lo, hi;
+  int64_t kall;
+  const double tall = worst_beam(kall);
+  if (!(tall > 1.0)) return false;
   const tagint tlo = kall / base, thi = kall % base;
 
   // what the log needs, from the one rank whose bond list holds the bond (with newton_bond off
@@ -1260,6 +1383,8 @@ double FixHFRACRelax::compute_vector(int n)
       return step_factor;
     case 6:
       return (double) nbroken;
+    case 7:
+      return step_lambda;
   }
   return 0.0;
 }

@@ -53,7 +53,7 @@ class FixHFRACRelax : public Fix {
 
  protected:
   enum { NEWTON, FIRE, CG };
-  int method, breakflag, maxiter, maxbreak, setupflag, refactor_iters, predictflag;
+  int method, breakflag, maxiter, maxbreak, setupflag, refactor_iters, predictflag, rewindflag;
   double tol, dtmax;
   char *logname;
   FILE *logfp;
@@ -77,6 +77,18 @@ class FixHFRACRelax : public Fix {
   bigint natoms_prev;
   void predict();
   void remember(bool increment_valid);
+
+  // rewind: a load step that overloads a beam is cut back to the load at which the first beam
+  // reaches eq. 3's limit; its beams break in the next timestep, at that load
+  bool pending;          // this timestep breaks at the last one's load
+  double end_tau;        // largest tau at the end of the last timestep (> 1: unknown)
+  double last_tau;       // largest tau found by the last call of worst_beam()
+  double step_lambda;    // fraction of this timestep's load increment applied
+  int rewind_iters;      // relaxations of the last rewind search
+  double worst_beam(int64_t &key);
+  void rewind_load(double tau1);
+  void set_state(double lambda);
+  void finish_step(int vflag);
 
   // statistics: per step and in total
   bigint nbroken;
