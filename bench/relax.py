@@ -207,9 +207,9 @@ def scaling(args):
                                 "-screen", "none"], check=True)
             r["mincg_np1"] = [float(l.split()[3]) for l in open(os.path.join(d, "log.lammps"))
                               if l.startswith("Loop time of")][-1]
-        # per removed beam: a tension run stopped after the first NBREAK removals; the load
-        # steps' own relaxations are subtracted
-        r["per_break_np1"] = per_break(base + "_break", data, tol, de, r["newton_np1"])
+        # per removed beam: a tension run stopped after the first NBREAK removals, timed by the
+        # fix itself (the scan for the worst beam, its removal and the relaxation after it)
+        r["per_break_np1"] = per_break(base + "_break", data, tol, de)
         rows.append(r)
     keys = [k for k in rows[0] if k not in ("size", "discs")]
     table = ["| discs | " + " | ".join(keys) + " |", "|---" * (len(keys) + 1) + "|"]
@@ -231,15 +231,16 @@ def scaling(args):
     table.append("Times in seconds on this machine: one load step (strain increment 2e-5) relaxed "
                  "to tol 1e-6 (fix hfrac/relax's own timing; minimize cg: its loop time, to a "
                  "2-norm force below tol f_ref, positions only, rotations held); per_break: "
-                 f"relaxation time per removed beam over the first {NBREAK} removals of a tension "
-                 "run, the load steps' relaxations subtracted.")
+                 f"time per removed beam over the first {NBREAK} removals of a tension run (the "
+                 "fix's own timing of the scan for the worst beam, the removal and the relaxation "
+                 "after it).")
     write("scaling", {"rows": rows}, table)
 
 
 NBREAK = 20
 
 
-def per_break(d, data, tol, de, per_step_time):
+def per_break(d, data, tol, de):
     """Relaxation time per removed beam over the first NBREAK removals of a tension run."""
     os.makedirs(d, exist_ok=True)
     text = open(INPUT).read()
@@ -253,9 +254,12 @@ def per_break(d, data, tol, de, per_step_time):
                  "de": de, "steps": 2000}.items():
         cmd += ["-var", k, str(v)]
     subprocess.run(cmd, check=True)
-    s = np.loadtxt(os.path.join(d, "stress_strain.csv"), delimiter=",", skiprows=1)
-    nb = int(s[-1, 4])
-    return (relax_time(d) - int(s[-1, 0]) * per_step_time) / max(nb, 1)
+    import re
+    for line in open(os.path.join(d, "log.lammps")):    # the fix's own timing of removals
+        m = re.match(r"fix hfrac/relax: (\d+) removals with their relaxations took ([0-9.]+) s", line)
+        if m:
+            return float(m.group(2)) / int(m.group(1))
+    raise RuntimeError(f"no removal timing in {d}/log.lammps")
 
 
 def write(name, obj, table):

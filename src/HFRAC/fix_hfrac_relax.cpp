@@ -688,9 +688,13 @@ int FixHFRACRelax::relax_and_break(int vflag)
   int nb = 0;
   last_iter = relax();
   bool more = false;
-  while (breakflag && nb < maxbreak && (more = break_worst())) {
+  while (breakflag && nb < maxbreak) {
+    const double t0 = platform::walltime();
+    if (!(more = break_worst())) break;
     nb++;
     last_iter = relax();
+    timing[T_REBREAK] += platform::walltime() - t0;
+    ntiming[T_REBREAK]++;
   }
   // the largest tau left, if the loop found it (else unknown: 2)
   end_tau = (breakflag && !more) ? last_tau : 2.0;
@@ -1354,6 +1358,12 @@ void FixHFRACRelax::post_run()
                    nbroken, ntiming[T_FORCE], timing[T_FORCE], ntiming[T_ASSEMBLE],
                    timing[T_ASSEMBLE], timing[T_SOLVE], run_linear, run_factor, ntiming[T_UPDATE],
                    timing[T_UPDATE]);
+  if (comm->me == 0 && ntiming[T_REBREAK])
+    utils::logmesg(lmp,
+                   "fix hfrac/relax: {} removals with their relaxations took {:.4f} s ({:.4g} ms "
+                   "each)\n",
+                   ntiming[T_REBREAK], timing[T_REBREAK],
+                   1e3 * timing[T_REBREAK] / ntiming[T_REBREAK]);
   for (int k = 0; k < NTIMING; k++) {
     timing[k] = 0.0;
     ntiming[k] = 0;

@@ -95,7 +95,7 @@ class FixHFRACRelax : public Fix {
   int step_breaks, step_relax, step_iter, step_linear, step_factor, last_iter;
   double last_residual;
   int worst_tag;    // atom with the largest residual
-  enum { T_FORCE, T_ASSEMBLE, T_SOLVE, T_UPDATE, NTIMING };
+  enum { T_FORCE, T_ASSEMBLE, T_SOLVE, T_UPDATE, T_REBREAK, NTIMING };
   double timing[NTIMING];           // wall time by part, printed after each run
   bigint ntiming[NTIMING];          // and how often each part ran
   bigint run_linear, run_factor;    // CG iterations and factorisations in the run
