@@ -31,7 +31,7 @@ enum { STREAM_KN = 0, STREAM_EPSC, STREAM_PHIC };
 BondHFRACBeam::BondHFRACBeam(LAMMPS *_lmp) :
     Bond(_lmp), kn_mean(nullptr), kn_sd(nullptr), ratio(nullptr), epsc_mean(nullptr),
     epsc_sd(nullptr), phic_mean(nullptr), phic_sd(nullptr), Phi(nullptr), seed(nullptr),
-    d0_radii(0), compression(0), ref_index(-1), max_length(0.0), cache_ncalls(-1), tau_ncalls(-1)
+    d0_radii(0), compression(0), ref_index(-1), max_length(0.0), cache_ncalls(-1)
 {
   writedata = 1;
   partial_flag = 1;
@@ -194,12 +194,10 @@ void BondHFRACBeam::compute(int eflag, int vflag)
   int lo, hi;
 
   prepare_rotations();
-  tau.assign(nbondlist, -1.0);
-  tau_ncalls = neighbor->ncalls;
   for (int n = 0; n < nbondlist; n++) {
     const int type = bondlist[n][2];
     if (type <= 0) continue;
-    tau[n] = evaluate(n, res, lo, hi);
+    evaluate(n, res, lo, hi);
 
     if (newton_bond || lo < nlocal) {
       f[lo][0] -= res.f_j[0];

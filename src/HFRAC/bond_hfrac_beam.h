@@ -50,13 +50,6 @@ class BondHFRACBeam : public Bond {
   // forces, torques and energy of bond list entry n; returns eq. 3's tau
   double evaluate(int n, HFRAC_NS::BeamResult &res, int &lo, int &hi);
   double overload(const HFRAC_NS::BeamInput &in, const HFRAC_NS::BeamResult &res) const;
-  // eq. 3's tau of every bond list entry from the last compute(), and the neighbor->ncalls of
-  // the bond list it belongs to
-  const std::vector<double> &last_tau(bigint &ncalls) const
-  {
-    ncalls = tau_ncalls;
-    return tau;
-  }
   double mean_kn() const;
   double mean_epsc() const;
 
@@ -77,8 +70,6 @@ class BondHFRACBeam : public Bond {
   };
   std::vector<CacheKey> cache_key;    // the bond of each cache entry
   bigint cache_ncalls;
-  std::vector<double> tau;    // per bond list entry, from the last compute()
-  bigint tau_ncalls;
   std::vector<double> rotation;    // per local and ghost disc (prepare_rotations): one atan2 per
                                    // disc instead of two per bond
 

@@ -336,9 +336,9 @@ FixHFRACRelax::FixHFRACRelax(LAMMPS *_lmp, int narg, char **arg) :
     Fix(_lmp, narg, arg), logname(nullptr), logfp(nullptr), beam(nullptr), contact(nullptr),
     solver(nullptr), reneighbor_next(false), fscale(1.0), lscale(1.0), nmobile(0), store(nullptr),
     id_store(nullptr), have_prev(false), have_incr(false), natoms_prev(0), pending(false),
-    end_tau(2.0), last_tau(0.0), step_lambda(1.0), rewind_iters(0), tau_fresh(false), nbroken(0),
-    step_breaks(0), step_relax(0), step_iter(0), step_linear(0), step_factor(0), last_iter(0),
-    last_residual(0.0), worst_tag(0)
+    end_tau(2.0), last_tau(0.0), step_lambda(1.0), rewind_iters(0), nbroken(0), step_breaks(0),
+    step_relax(0), step_iter(0), step_linear(0), step_factor(0), last_iter(0), last_residual(0.0),
+    worst_tag(0)
 {
   method = NEWTON;
   breakflag = 1;
@@ -595,7 +595,6 @@ void FixHFRACRelax::rewind_load(double tau1)
 // every local atom to X0 + lambda (X1 - X0) (lambda = 0: to X0)
 void FixHFRACRelax::set_state(double lambda)
 {
-  tau_fresh = false;
   double **x = atom->x, **a = store->astore;
   for (int i = 0; i < atom->nlocal; i++) {
     double d[3] = {0.0, 0.0, 0.0};
@@ -624,7 +623,6 @@ void FixHFRACRelax::set_state(double lambda)
 
 void FixHFRACRelax::predict()
 {
-  tau_fresh = false;
   if (!store || !have_incr || atom->natoms != natoms_prev) return;
   double **x = atom->x, **a = store->astore;
   int *mask = atom->mask;
@@ -707,7 +705,6 @@ int FixHFRACRelax::relax_and_break(int vflag)
 void FixHFRACRelax::finish_step(int vflag)
 {
   energy_force(vflag, true);    // leave forces and virial of the final state for output
-  tau_fresh = true;
   last_residual = residual();
   // velocities were scratch space of the force-only methods
   for (int i = 0; i < atom->nlocal; i++)
@@ -719,7 +716,6 @@ void FixHFRACRelax::finish_step(int vflag)
 
 int FixHFRACRelax::relax()
 {
-  tau_fresh = false;
   step_relax++;
   int it = 0;
   if (method == NEWTON)
@@ -1049,7 +1045,6 @@ int FixHFRACRelax::relax_newton()
     }
   }
   last_residual = resid;
-  tau_fresh = true;    // the last force evaluation was at the final positions
   // the counters live on rank 0; every rank reports them (compute_vector)
   int stats[2] = {step_linear, step_factor};
   MPI_Bcast(stats, 2, MPI_INT, 0, world);
@@ -1244,24 +1239,10 @@ double FixHFRACRelax::worst_beam(int64_t &kall)
   const int64_t base = (int64_t) atom->map_tag_max + 1;
   BeamResult res;
   int lo, hi;
-  // the bond style's tau from the last force evaluation where that was at these positions
-  // (the same kernel on the same inputs: the same bits), else evaluated here
-  bigint ncalls;
-  const std::vector<double> &last = beam->last_tau(ncalls);
-  const bool reuse =
-      tau_fresh && ncalls == neighbor->ncalls && (int) last.size() == neighbor->nbondlist;
-  if (!reuse) beam->prepare_rotations();
+  beam->prepare_rotations();
   for (int n = 0; n < neighbor->nbondlist; n++) {
     if (bondlist[n][2] <= 0) continue;
-    double tau;
-    if (reuse) {
-      tau = last[n];
-      lo = bondlist[n][0];
-      hi = bondlist[n][1];
-      if (tag[hi] < tag[lo]) std::swap(lo, hi);
-    } else {
-      tau = beam->evaluate(n, res, lo, hi);
-    }
+    const double tau = beam->evaluate(n, res, lo, hi);
     const int64_t k = (int64_t) tag[lo] * base + tag[hi];
     if (tau > taumax || (tau == taumax && k < key)) {
       taumax = tau;

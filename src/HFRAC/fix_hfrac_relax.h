@@ -85,7 +85,6 @@ class FixHFRACRelax : public Fix {
   double last_tau;       // largest tau found by the last call of worst_beam()
   double step_lambda;    // fraction of this timestep's load increment applied
   int rewind_iters;      // relaxations of the last rewind search
-  bool tau_fresh;        // the bond style's last compute() was at the present positions
   double worst_beam(int64_t &key);
   void rewind_load(double tau1);
   void set_state(double lambda);
