@@ -504,7 +504,10 @@ void FixHFRACRelax::setup(int vflag)
   if (method == NEWTON) build_mobile_index();
 
   step_breaks = step_relax = step_iter = step_linear = step_factor = 0;
-  if (setupflag) relax_and_break(vflag);
+  if (setupflag) {
+    relax_and_break(vflag);
+    pending = false;    // a rewound step's beams broke just now
+  }
   have_prev = have_incr = false;    // the state may have been changed between runs
   remember(false);
 }
