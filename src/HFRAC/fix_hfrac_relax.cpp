@@ -336,9 +336,8 @@ FixHFRACRelax::FixHFRACRelax(LAMMPS *_lmp, int narg, char **arg) :
     Fix(_lmp, narg, arg), logname(nullptr), logfp(nullptr), beam(nullptr), contact(nullptr),
     solver(nullptr), reneighbor_next(false), fscale(1.0), lscale(1.0), nmobile(0), store(nullptr),
     id_store(nullptr), have_prev(false), have_incr(false), natoms_prev(0), pending(false),
-    end_tau(2.0), last_tau(0.0), step_lambda(1.0), rewind_iters(0), nbroken(0), step_breaks(0),
-    step_relax(0), step_iter(0), step_linear(0), step_factor(0), last_iter(0), last_residual(0.0),
-    worst_tag(0)
+    end_tau(2.0), last_tau(0.0), step_lambda(1.0), nbroken(0), step_breaks(0), step_relax(0),
+    step_iter(0), step_linear(0), step_factor(0), last_iter(0), last_residual(0.0), worst_tag(0)
 {
   method = NEWTON;
   breakflag = 1;
@@ -538,6 +537,8 @@ void FixHFRACRelax::post_force(int vflag)
       remember(true);
       return;
     }
+    remember(relax_and_break(vflag, true) == 0);    // no beam overloaded: already relaxed
+    return;
   }
   const int nb = relax_and_break(vflag);
   remember(nb == 0);
@@ -565,13 +566,11 @@ void FixHFRACRelax::rewind_load(double tau1)
   const double TAU_TOL = std::max(1e-9, 10.0 * tol);
   double lo = 0.0, glo = end_tau - 1.0, hi = 1.0, ghi = tau1 - 1.0, at = 1.0;
   int side = 0;
-  rewind_iters = 0;
   for (int k = 0; k < 50 && ghi > TAU_TOL && hi - lo > 1e-12; k++) {
     double lam = lo - glo * (hi - lo) / (ghi - glo);
     lam = std::min(std::max(lam, lo + 1e-3 * (hi - lo)), hi - 1e-3 * (hi - lo));
     set_state(lam);
     last_iter = relax();
-    rewind_iters++;
     at = lam;
     int64_t key;
     const double g = worst_beam(key) - 1.0;
@@ -590,7 +589,6 @@ void FixHFRACRelax::rewind_load(double tau1)
   if (at != hi) {
     set_state(hi);
     last_iter = relax();
-    rewind_iters++;
   }
   step_lambda = hi;
 }
@@ -686,10 +684,10 @@ void FixHFRACRelax::remember(bool increment_valid)
 
 /* ---------------------------------------------------------------------- */
 
-int FixHFRACRelax::relax_and_break(int vflag)
+int FixHFRACRelax::relax_and_break(int vflag, bool relaxed)
 {
   int nb = 0;
-  last_iter = relax();
+  if (!relaxed) last_iter = relax();
   bool more = false;
   while (breakflag && nb < maxbreak) {
     const double t0 = platform::walltime();

@@ -43,8 +43,9 @@ class FixHFRACRelax : public Fix {
   void post_constructor() override;
 
   // relax; then remove the most overloaded beam and relax again until no beam exceeds eq. 3
-  // (at most maxbreak removals); returns the number of beams removed
-  int relax_and_break(int vflag);
+  // (at most maxbreak removals; relaxed: the first relaxation was done already); returns the
+  // number of beams removed
+  int relax_and_break(int vflag, bool relaxed = false);
   // relax to the tolerance; returns the iterations used
   int relax();
   // forces, torques and total potential energy of the present state
@@ -84,7 +85,6 @@ class FixHFRACRelax : public Fix {
   double end_tau;        // largest tau at the end of the last timestep (> 1: unknown)
   double last_tau;       // largest tau found by the last call of worst_beam()
   double step_lambda;    // fraction of this timestep's load increment applied
-  int rewind_iters;      // relaxations of the last rewind search
   double worst_beam(int64_t &key);
   void rewind_load(double tau1);
   void set_state(double lambda);
