@@ -13,6 +13,8 @@
      modifications keep close to the matrix: a removed beam, and each element that
      changed since the factorisation, is replaced in the factor in a fraction of a
      triangular solve. Shortcut (documented): the linear solve is serial on rank 0.
+   Load steps: a predictor starts each from the last step's increment; with rewind, a step
+     that overloads a beam is cut back to the load at which the first beam fails.
    method fire, cg: force-only baselines (FIRE of Bitzek et al. 2006, Polak-Ribiere
      CG with a secant line search), fully parallel.
 ------------------------------------------------------------------------- */
@@ -639,17 +641,9 @@ void FixHFRACRelax::predict()
   MPI_Allreduce(loc, tot, 3, MPI_DOUBLE, MPI_SUM, world);
   if (!(tot[1] > 0.0) || !(tot[2] > 0.0)) return;
   const double s = tot[0] / tot[1];
-  // the held discs moved by s times their last increment, to rounding
-  loc[0] = 0.0;
-  for (int i = 0; i < atom->nlocal; i++)
-    if (!(mask[i] & groupbit)) {
-      double h[3] = {x[i][0] - a[i][0], x[i][1] - a[i][1], 0.0};
-      domain->minimum_image(h);
-      const double ex = h[0] - s * a[i][3], ey = h[1] - s * a[i][4];
-      loc[0] += ex * ex + ey * ey;
-    }
-  double dev;
-  MPI_Allreduce(loc, &dev, 1, MPI_DOUBLE, MPI_SUM, world);
+  // the held discs moved by s times their last increment, to rounding:
+  // sum |h - s d|^2 = h.h - (h.d)^2 / d.d
+  const double dev = tot[2] - tot[0] * s;
   if (dev > 1e-12 * tot[2] || std::fabs(s) > 2.0) return;
   for (int i = 0; i < atom->nlocal; i++)
     if (mask[i] & groupbit) {
