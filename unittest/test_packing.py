@@ -50,3 +50,46 @@ def test_bad_arguments():
         pack(10, 10, r_min=0.5, r_max=0.4)
     with pytest.raises(ValueError, match="unknown hole shape"):
         pack(10, 10, holes=[("square", 1, 1, 2)])
+
+
+@pytest.mark.parametrize("holes, message", [
+    ([("circle", 5.0, 5.0, -1.0)], "circle hole radius must be > 0"),
+    ([("rect", 6.0, 2.0, 2.0, 4.0)], "rect hole needs X0 < X1"),
+    ([("circle", math.nan, 5.0, 1.0)], "not finite"),
+    ([("circle", 5.0, 5.0, math.inf)], "not finite"),
+    ([("circle", 5.0, 5.0, 20.0)], "leave no room for discs"),
+])
+def test_bad_holes(holes, message):
+    with pytest.raises(ValueError, match=message):
+        pack(10, 10, holes=holes)
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--width", "nan"], "width must be finite"),
+    (["--height", "inf"], "height must be finite"),
+    (["--circle", "5", "5", "-2"], "circle hole radius must be > 0"),
+    (["--rect", "8", "2", "2", "4"], "rect hole needs X0 < X1"),
+    (["--circle", "5", "5", "50"], "leave no room for discs"),
+])
+def test_bad_command_line_is_one_line_not_a_traceback(args, message, tmp_path):
+    import subprocess
+    import sys
+    from conftest import TOP, clean_env
+    env = dict(clean_env(), PYTHONPATH=f"{TOP}/python")
+    p = subprocess.run([sys.executable, "-m", "hfrac.packing", "--width", "10", "--height", "10",
+                        *args, "--out", str(tmp_path / "x.data")], capture_output=True, text=True,
+                       env=env)
+    assert p.returncode == 2
+    assert "Traceback" not in p.stderr
+    assert message in p.stderr.strip().splitlines()[-1]
+
+
+def test_holes_over_the_edge_or_each_other_keep_the_density():
+    # a half-disc cut at the left edge, and a slot across a wellbore: the area outside the holes,
+    # not the sum of their areas (which counts 39 and 2 units of area too many)
+    for holes, outside in [([("circle", 0.0, 15.0, 5.0)], 900 - math.pi * 25 / 2),
+                           ([("circle", 15.0, 15.0, 2.0), ("rect", 14.5, 11.0, 15.5, 19.0)],
+                            900 - math.pi * 4 - 2 * 2.03)]:
+        net = pack(30, 30, seed=2, holes=holes)
+        expected = disc_count(outside, 1 / 3, 2 / 3)
+        assert expected - 6 <= net.n <= expected    # a few dropped by the boundary trimming

@@ -176,7 +176,7 @@ def test_tension_example_fails_by_a_transverse_crack(tension):
 
 
 BAD_FIX = [
-    ("fix qs all hfrac/relax tol -1", "Fix hfrac/relax tol must be > 0, not -1"),
+    ("fix qs all hfrac/relax tol -1", "Fix hfrac/relax tol must lie in [1e-12, 1), not -1"),
     ("fix qs all hfrac/relax method newt", "Unknown fix hfrac/relax method newt"),
     ("fix qs all hfrac/relax foo 1", "Unknown fix hfrac/relax keyword foo"),
     ("fix qs all hfrac/relax tol", "Illegal fix hfrac/relax tol command: missing argument"),

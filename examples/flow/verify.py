@@ -271,6 +271,111 @@ run 1
     return res
 
 
+def cracked(workdir, nx, ny, segments):
+    """A triangular lattice with the bonds between rows j and j + 1 broken where their middle
+    lies in x0 <= x <= x1, for each (j, x0, x1) of segments; the pores are every 3-cycle of the
+    full lattice."""
+    os.makedirs(workdir, exist_ok=True)
+    net = triangular_lattice(nx, ny, periodic=(False, False))
+    row = np.round(net.xy[:, 1] / (math.sqrt(3) / 2)).astype(int)
+    b = net.bonds
+    lo = np.minimum(row[b[:, 0]], row[b[:, 1]])
+    across = row[b[:, 0]] != row[b[:, 1]]
+    xm = 0.5 * (net.xy[b[:, 0], 0] + net.xy[b[:, 1], 0])
+    cut = np.zeros(len(b), dtype=bool)
+    for j, x0, x1 in segments:
+        cut |= across & (lo == j) & (xm >= x0) & (xm <= x1)
+    adj = [set() for _ in range(net.n)]
+    for i, j in b:
+        adj[i].add(j)
+        adj[j].add(i)
+    net.triangles = np.array(sorted({tuple(sorted((i, j, k))) for i in range(net.n) for j in adj[i]
+                                     for k in adj[i] & adj[j]}))
+    write_triangles(os.path.join(workdir, "disc.data.triangles"), net)
+    net.bonds = b[~cut]
+    data = os.path.join(workdir, "disc.data")
+    write_data(data, net)
+    return net, data, int(cut.sum())
+
+
+def reference_solve(pores_path, throats_path, dt, porosity, p0, fixed):
+    """One backward Euler step of the dumped lattice, solved by Gaussian elimination that keeps
+    the conductances and the storage apart (Grassmann-Taksar-Heyman style): every operation
+    adds positive numbers, so the answer is accurate to rounding componentwise, whatever the
+    contrast; a plain LU of the same matrix loses the storage of a highly conductive cluster
+    to cancellation. Independent of the fix's own solvers. fixed: boundary values by index."""
+    P = pores(pores_path)
+    th = np.atleast_2d(np.loadtxt(throats_path, comments="#"))
+    n = len(P)
+    s = porosity * P[:, 3] / dt    # conductance to ground: storage, and fixed boundaries
+    g = s * p0
+    T = np.zeros((n, n))
+    for _, _, a, b, _, _, c in th:
+        a, b = int(a), int(b)
+        if b >= 0:
+            T[a, b] += c
+            T[b, a] += c
+        elif b <= -2:
+            s[a] += c
+            g[a] += c * fixed[-2 - b]
+    order, d = [], np.zeros(n)
+    alive = np.ones(n, dtype=bool)
+    for k in range(n):    # eliminate in index order
+        alive[k] = False
+        tk = T[k] * alive
+        d[k] = s[k] + T[k].sum()
+        nb = np.nonzero(tk)[0]
+        w = tk[nb] / d[k]
+        T[np.ix_(nb, nb)] += np.outer(tk[nb], w)
+        T[nb, nb] -= tk[nb] * w    # no self-conductance
+        s[nb] += w * s[k]
+        g[nb] += w * g[k]
+        T[nb, k] = 0.0
+        order.append(k)
+    p = np.zeros(n)
+    for k in reversed(order):
+        p[k] = (g[k] + T[k] @ p) / d[k]
+    return p
+
+
+def isolated(out, tol=1e-12):
+    """Isolated cracks at fracture/matrix contrasts 1e0 .. 1e14: a 24 x 10 lattice between
+    pressures 1 (left) and 0 (right), initial pressure 0.5, with two cracks that touch nothing
+    (one off the centre, where the steady pressure is far from 0.5) and one open channel across;
+    every pore's pressure after one step against reference_solve of the dumped system."""
+    wd = os.path.join(out, "isolated")
+    nx, ny = 24, 10
+    net, data, ncut = cracked(wd, nx, ny, [(2, 3.0, 8.0), (6, 14.0, 19.0), (4, -1.0, nx + 1.0)])
+    xmax = net.xy[:, 0].max()
+    b, lam, porosity, p0 = 0.01, 1.0, 0.1, 0.5
+    lines, cases = [], []
+    for ratio_exp in range(0, 15, 2):
+        k0 = b ** 3 / 12 / 10.0 ** ratio_exp
+        for dt_exp in (-2, 0, 2):
+            cases.append((ratio_exp, dt_exp))
+            lines.append(f"""clear
+{header(data)}timestep 1e{dt_exp}
+region left block INF 0.4 INF INF INF INF
+region right block {xmax - 0.4} INF INF INF INF INF
+fix flow all hfrac/flow lambda {lam} kmatrix {k0:.17e} porosity {porosity} aperture {b} tol {tol} &
+    p0 {p0} boundary left pressure 1.0 boundary right pressure 0.0 pores {data}.triangles &
+    dump 1 i{ratio_exp}_{dt_exp}
+run 1
+""")
+    wall = run(wd, "\n".join(lines))
+    res = {"wall_s": wall, "broken": ncut, "cases": []}
+    for ratio_exp, dt_exp in cases:
+        stem = os.path.join(wd, f"i{ratio_exp}_{dt_exp}.1")
+        p = pores(stem + ".pores")[:, 2]
+        ref = reference_solve(stem + ".pores", stem + ".throats", 10.0 ** dt_exp, porosity, p0,
+                              [1.0, 0.0])
+        res["cases"].append({"ratio_exp": ratio_exp, "dt_exp": dt_exp,
+                             "max_diff": float(np.abs(p - ref).max()),
+                             "p_min": float(p.min()), "p_max": float(p.max())})
+    res["max_diff"] = max(c["max_diff"] for c in res["cases"])
+    return res
+
+
 def ranks(out, nps=(1, 2, 4)):
     """hypre solutions for 1, 2 and 4 ranks (Theis case, smaller): largest pressure difference
     relative to the largest pressure."""
@@ -291,6 +396,7 @@ run 20
 
 
 CASES = {"theis": theis, "erfc": erfc, "cubic": cubic, "balance": balance, "contrast": contrast,
+         "isolated": isolated,
          "ranks": ranks}
 
 

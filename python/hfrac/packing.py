@@ -42,12 +42,25 @@ def in_holes(xy, holes):
     return m
 
 
-def hole_area(holes):
-    a = 0.0
+def check_holes(holes):
+    """ValueError with a one-line message for a hole that is malformed, not finite, empty or
+    inverted."""
     for h in holes:
         if h[0] not in ("circle", "rect") or len(h) != (4 if h[0] == "circle" else 5):
             raise ValueError(f"unknown hole shape {h!r}: use ('circle', cx, cy, r) or "
                              "('rect', x0, y0, x1, y1)")
+        if not all(math.isfinite(v) for v in h[1:]):
+            raise ValueError(f"hole {h!r} has a value that is not finite")
+        if h[0] == "circle" and not h[3] > 0:
+            raise ValueError(f"circle hole radius must be > 0, not {h[3]}")
+        if h[0] == "rect" and not (h[3] > h[1] and h[4] > h[2]):
+            raise ValueError(f"rect hole needs X0 < X1 and Y0 < Y1, not {h[1:]}")
+
+
+def hole_area(holes):
+    check_holes(holes)
+    a = 0.0
+    for h in holes:
         a += math.pi * h[3] ** 2 if h[0] == "circle" else (h[3] - h[1]) * (h[4] - h[2])
     return a
 
@@ -56,13 +69,29 @@ def pack(width=50.0, height=100.0, r_min=1.0 / 3.0, r_max=2.0 / 3.0, seed=1, hol
          origin=(0.0, 0.0), jam=0.80, iterations=80, trim=1.5, n=None):
     """Random packing in the rectangle [origin, origin + (width, height)] minus holes.
     Returns a Network with bonds (Delaunay edges) and triangles (0-based indices)."""
+    for name, v in (("width", width), ("height", height), ("r_min", r_min), ("r_max", r_max),
+                    ("jam", jam), ("trim", trim)) + tuple(zip(("origin x", "origin y"), origin)):
+        if not math.isfinite(v):
+            raise ValueError(f"{name} must be finite, not {v}")
     if not (0 < r_min <= r_max):
         raise ValueError("need 0 < r_min <= r_max")
     if width <= 2 * r_max or height <= 2 * r_max:
         raise ValueError("the rectangle must be wider and higher than a disc")
+    if not 0 < jam < 1:
+        raise ValueError(f"jam must lie in (0, 1), not {jam}")
     rng = np.random.default_rng(seed)
     holes = list(holes)
     area = width * height - hole_area(holes)
+    if holes:
+        # the area outside the holes, sampled: holes may overlap each other or the edge, where
+        # the sum of their areas is wrong
+        probe = np.random.default_rng(0).uniform((0, 0), (width, height), (200000, 2))
+        sampled = (1.0 - in_holes(probe + np.asarray(origin), holes).mean()) * width * height
+        if sampled < 4 * math.pi * r_max ** 2:
+            raise ValueError("the holes leave no room for discs in the rectangle")
+        frac = sampled / (width * height)
+        if abs(sampled - area) > 5 * math.sqrt(frac * (1 - frac) / len(probe)) * width * height:
+            area = sampled    # differs by more than the sampling error
     if n is None:
         n = disc_count(area, r_min, r_max)
     # draw more centres in the full rectangle, drop those in holes, keep n
@@ -146,7 +175,10 @@ def main(argv=None):
     a = ap.parse_args(argv)
     holes = [("circle", *c) for c in a.circle] + [("rect", *r) for r in a.rect]
     t = time.perf_counter()
-    net = pack(a.width, a.height, a.rmin, a.rmax, a.seed, holes)
+    try:
+        net = pack(a.width, a.height, a.rmin, a.rmax, a.seed, holes)
+    except ValueError as e:
+        ap.error(str(e))
     write_data(a.out, net)
     write_triangles(a.out + ".triangles", net)
     print(f"{net.n} discs, {len(net.bonds)} bonds, {len(net.triangles)} triangles "

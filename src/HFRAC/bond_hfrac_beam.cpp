@@ -17,8 +17,10 @@
 #include "modify.h"
 #include "neighbor.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <utility>
 
 using namespace LAMMPS_NS;
 using namespace HFRAC_NS;
@@ -316,7 +318,24 @@ void BondHFRACBeam::coeff(int narg, char **arg)
       error->all(FLERR, iarg, "Unknown bond_coeff hfrac/beam keyword {}", arg[iarg]);
   }
 
-  if (kn_m <= 0.0) error->all(FLERR, "bond_coeff hfrac/beam kn mean must be > 0, not {}", kn_m);
+  // finite and in a range where the beam is a beam and double precision holds its forces:
+  // a spread above the mean would make the redrawn positive Gaussian another distribution, and
+  // k_s/k_n or Phi beyond 1e3 makes the tangent too ill-conditioned for 16 digits
+  const std::pair<const char *, double> values[] = {
+      {"kn mean", kn_m},     {"kn sd", kn_s},       {"ratio", ks_ratio}, {"epsc mean", ec_m},
+      {"epsc sd", ec_s},     {"phic mean", pc_m},   {"phic sd", pc_s},   {"Phi", phi_shear}};
+  for (auto &[name, v] : values)
+    if (!std::isfinite(v))
+      error->all(FLERR, "bond_coeff hfrac/beam {} must be finite, not {}", name, v);
+  if (kn_m <= 0.0 || kn_m > 1e12)
+    error->all(FLERR, "bond_coeff hfrac/beam kn mean must lie in (0, 1e12], not {}", kn_m);
+  if (kn_s > kn_m || ec_s > ec_m || pc_s > pc_m)
+    error->all(FLERR, "bond_coeff hfrac/beam standard deviations must not exceed their means");
+  if (ks_ratio > 1e3)
+    error->all(FLERR, "bond_coeff hfrac/beam ratio must be <= 1e3, not {}", ks_ratio);
+  if (phi_shear > 1e3)
+    error->all(FLERR, "bond_coeff hfrac/beam Phi must be <= 1e3, not {}", phi_shear);
+  if (ec_m >= 1.0) error->all(FLERR, "bond_coeff hfrac/beam epsc mean must be < 1, not {}", ec_m);
   if (kn_s < 0.0 || ec_s < 0.0 || pc_s < 0.0)
     error->all(FLERR, "bond_coeff hfrac/beam standard deviations must be >= 0");
   if (ks_ratio < 0.0)
@@ -351,6 +370,20 @@ void BondHFRACBeam::init_style()
     error->all(FLERR, "Bond style hfrac/beam requires atom style bpm/sphere");
   if (comm->ghost_velocity == 0)
     error->all(FLERR, "Bond style hfrac/beam requires comm_modify vel yes (ghost rotations)");
+
+  // a disc of no size has no area for the pressure force and no contact distance
+  tagint bad = 0, anybad;    // the highest tag with a bad radius
+  for (int i = 0; i < atom->nlocal; i++)
+    if (!(atom->radius[i] > 0.0) || !std::isfinite(atom->radius[i]))
+      bad = std::max(bad, atom->tag[i]);
+  MPI_Allreduce(&bad, &anybad, 1, MPI_LMP_TAGINT, MPI_MAX, world);
+  if (anybad) {
+    const int i = atom->map(anybad);
+    double r = (i >= 0 && i < atom->nlocal) ? atom->radius[i] : 0.0, rall;
+    MPI_Allreduce(&r, &rall, 1, MPI_DOUBLE, MPI_SUM, world);
+    error->all(FLERR, "Bond style hfrac/beam: atom {} has radius {}; radii must be > 0 and finite",
+               anybad, rall);
+  }
 
   ref_index = reference_index(lmp);
   capture_reference(lmp, ref_index);

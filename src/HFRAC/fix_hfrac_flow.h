@@ -106,12 +106,19 @@ class FixHFRACFlow : public Fix, public HFRACBreakObserver {
   double **peratom;    // pressure at the disc and its gradient
 
   void build_lattice();
+  void check_pores_against_bonds();
   void make_throats();
   void gradient_samples();
   void partition();
   void update_broken_from_bonds();
   void update_apertures();
   void solve();
+  void gather_pressures(const std::vector<double> &y, const std::vector<double> &diag);
+  double coarse_correction(const std::vector<double> &T, const std::vector<double> &r);
+  void exact_residual(const std::vector<double> &T, const std::vector<double> &src,
+                      std::vector<double> &r) const;
+  int coarse_rounds, nretry;    // refinements in the last solve; solves retried in all
+  bigint nrefine;               // refinement solves in all
   void verify_direct(const std::vector<double> &diag, const std::vector<double> &rhs);
   void fracture_volumes();
   double conductance(int t) const;

@@ -54,7 +54,7 @@ using namespace FixConst;
 using MathConst::MY_PI;
 using namespace HFRAC_NS;
 
-static constexpr int NVECTOR = 8;
+static constexpr int NVECTOR = 9;
 // element: two mobile indices (-1: held), the tag pair, the kind (beam or contact), a 6 x 6
 // block ordered (lower tag, higher tag)
 enum { EL_A, EL_B, EL_TLO, EL_THI, EL_KIND, EL_H, ELEM = EL_H + 36 };
@@ -70,6 +70,11 @@ static constexpr double REGULARISE = 1e-10;
    lost their beams; with TRACK_REL from 3e-3 to 3e-2 it gives the same 13 beams as an
    exact solve. */
 static constexpr double TRACK = 3e-3, TRACK_REL = 1e-2;
+/* Newton's globalisation: halvings of a Newton step before damped steps are tried, the
+   halvings of each damped step, and the range of the damping factor mu */
+static constexpr int NHALF = 11, NHALF_DAMPED = 4;
+static constexpr double MU0 = 1e-4, MU_MAX = 1e4;
+static constexpr double TOL_MIN = 1e-12;    // smallest tol: 100 x the rounding of the forces
 
 /* ---------------------------------------------------------------------- */
 
@@ -262,6 +267,24 @@ struct FixHFRACRelax::Solver {
     return 0;
   }
 
+  /* Levenberg-Marquardt: (K + mu diag(K)) du = rhs by a factorisation of its own, for when the
+     Newton step found no decrease (an indefinite tangent: beams bent or compressed past their
+     stability, contacts' left-out geometric term). False unless the damped matrix is positive
+     definite. The factor then is not K's: the next assembly factorises anew. */
+  bool solve_damped(const Eigen::VectorXd &rhs, Eigen::VectorXd &du, double mu, double floor)
+  {
+    SpMat Kd = K;
+    for (int r = 0; r < Kd.rows(); r++) {
+      double &d = Kd.coeffRef(r, r);
+      d += mu * std::max(d, floor);
+    }
+    have_factor = false;
+    ldlt.factorize(Kd);
+    if (ldlt.info() != Eigen::Success || !(ldlt.vectorD().minCoeff() > 0.0)) return false;
+    du = ldlt.solve(rhs);
+    return du.allFinite();
+  }
+
   /* K += sign x the block H of an element (mobile indices a, b); false if it lies outside the
      pattern. The pattern is made of 3 x 3 node blocks, so the three columns of a node have the
      same rows and one search per block finds all nine entries. */
@@ -339,7 +362,8 @@ FixHFRACRelax::FixHFRACRelax(LAMMPS *_lmp, int narg, char **arg) :
     solver(nullptr), reneighbor_next(false), fscale(1.0), lscale(1.0), nmobile(0), store(nullptr),
     id_store(nullptr), have_prev(false), have_incr(false), natoms_prev(0), pending(false),
     end_tau(2.0), last_tau(0.0), step_lambda(1.0), nbroken(0), step_breaks(0), step_relax(0),
-    step_iter(0), step_linear(0), step_factor(0), last_iter(0), last_residual(0.0), worst_tag(0)
+    step_iter(0), step_linear(0), step_factor(0), last_iter(0), last_residual(0.0), worst_tag(0),
+    nloose(0), loose_events(0), graph_built(false), stalled(false), ndamped(0)
 {
   method = NEWTON;
   breakflag = 1;
@@ -361,7 +385,10 @@ FixHFRACRelax::FixHFRACRelax(LAMMPS *_lmp, int narg, char **arg) :
     if (strcmp(arg[iarg], "tol") == 0) {
       need("tol");
       tol = utils::numeric(FLERR, arg[iarg + 1], false, lmp);
-      if (tol <= 0.0) error->all(FLERR, iarg + 1, "Fix hfrac/relax tol must be > 0, not {}", tol);
+      // forces carry a rounding error of about 1e-14 f_ref: a tolerance below it is never met
+      if (!(tol >= TOL_MIN && tol < 1.0))
+        error->all(FLERR, iarg + 1, "Fix hfrac/relax tol must lie in [{}, 1), not {}", TOL_MIN,
+                   tol);
     } else if (strcmp(arg[iarg], "method") == 0) {
       need("method");
       if (strcmp(arg[iarg + 1], "newton") == 0)
@@ -473,6 +500,10 @@ void FixHFRACRelax::init()
   if (force->pair && !contact)
     error->all(FLERR, "Fix hfrac/relax supports pair_style hfrac/contact only, not {}",
                force->pair_style);
+  // two would call each other's post_force without end (energy_force)
+  for (auto &ifix : modify->get_fix_by_style("^hfrac/relax$"))
+    if (ifix != this)
+      error->all(FLERR, "Only one fix hfrac/relax may be defined; fix {} is another", ifix->id);
   if (domain->dimension != 2) error->all(FLERR, "Fix hfrac/relax requires dimension 2");
   if (atom->tag_enable == 0 || !atom->map_style)
     error->all(FLERR, "Fix hfrac/relax requires atom IDs and an atom map");
@@ -502,6 +533,7 @@ void FixHFRACRelax::setup(int vflag)
   lscale = tot[1] > 0.0 ? tot[0] / tot[1] : 1.0;
   fscale = beam->mean_kn() * lscale * beam->mean_epsc();
   if (dtmax <= 0.0) dtmax = 0.4 / std::sqrt(beam->mean_kn());
+  find_loose();
   if (method == NEWTON) build_mobile_index();
 
   step_breaks = step_relax = step_iter = step_linear = step_factor = 0;
@@ -646,7 +678,7 @@ void FixHFRACRelax::predict()
   const double dev = tot[2] - tot[0] * s;
   if (dev > 1e-12 * tot[2] || std::fabs(s) > 2.0) return;
   for (int i = 0; i < atom->nlocal; i++)
-    if (mask[i] & groupbit) {
+    if (mobile(i)) {
       x[i][0] += s * a[i][3];
       x[i][1] += s * a[i][4];
       rotate(i, s * a[i][5]);
@@ -785,7 +817,7 @@ double FixHFRACRelax::residual()
   double **f = atom->f, **t = atom->torque;
   const double tscale = 1.0 / lscale;
   for (int i = 0; i < atom->nlocal; i++)
-    if (atom->mask[i] & groupbit) {
+    if (mobile(i)) {
       const double r =
           std::max({std::fabs(f[i][0]), std::fabs(f[i][1]), std::fabs(t[i][2]) * tscale});
       if (r > loc.r) {
@@ -793,6 +825,18 @@ double FixHFRACRelax::residual()
         loc.tag = (int) atom->tag[i];
       }
     }
+  // a force that is not finite fails every comparison: find it and stop
+  int bad = 0, anybad;
+  for (int i = 0; i < atom->nlocal && !bad; i++)
+    if (mobile(i) &&
+        !(std::isfinite(f[i][0]) && std::isfinite(f[i][1]) && std::isfinite(t[i][2])))
+      bad = (int) atom->tag[i];
+  MPI_Allreduce(&bad, &anybad, 1, MPI_INT, MPI_MAX, world);
+  if (anybad)
+    error->all(FLERR, Error::NOLASTLINE,
+               "Fix hfrac/relax: force or torque on atom {} is not finite at step {} (check the "
+               "coefficients and the loads)",
+               anybad, update->ntimestep);
   MPI_Allreduce(&loc, &all, 1, MPI_DOUBLE_INT, MPI_MAXLOC, world);
   worst_tag = all.tag;
   return all.r / fscale;
@@ -815,7 +859,7 @@ void FixHFRACRelax::build_mobile_index()
 {
   std::vector<tagint> mine;
   for (int i = 0; i < atom->nlocal; i++)
-    if (atom->mask[i] & groupbit) mine.push_back(atom->tag[i]);
+    if (mobile(i)) mine.push_back(atom->tag[i]);
   int nme = mine.size();
   std::vector<int> counts(comm->nprocs), displs(comm->nprocs, 0);
   MPI_Allgather(&nme, 1, MPI_INT, counts.data(), 1, MPI_INT, world);
@@ -916,6 +960,7 @@ int FixHFRACRelax::relax_newton()
   };
 
   const int linear0 = step_linear, factor0 = step_factor;
+  stalled = false;
   Eigen::VectorXd rhs(3 * nmobile), du(3 * nmobile);
   std::vector<double> res_loc, res_all, duvec(3 * nmobile);
   energy_force(0);
@@ -930,7 +975,7 @@ int FixHFRACRelax::relax_newton()
     // residual forces and torques, and the stiffness elements, on rank 0
     res_loc.clear();
     for (int i = 0; i < atom->nlocal; i++)    // atoms may have migrated: nlocal is not constant
-      if (atom->mask[i] & groupbit) {
+      if (mobile(i)) {
         res_loc.push_back(mobile_index[atom->tag[i]]);
         res_loc.push_back(atom->f[i][0]);
         res_loc.push_back(atom->f[i][1]);
@@ -1009,34 +1054,26 @@ int FixHFRACRelax::relax_newton()
     // disconnected part can make the linear step huge), halved while the residual does not fall.
     // The residual, not the energy, judges the step: forces added by other fixes (an applied
     // load, fluid pressure) need not derive from an energy that this fix could evaluate.
-    double umax = 0.0, tmax = 0.0;
-    for (int a = 0; a < nmobile; a++) {
-      umax = std::max({umax, std::fabs(duvec[3 * a]), std::fabs(duvec[3 * a + 1])});
-      tmax = std::max(tmax, std::fabs(duvec[3 * a + 2]));
-    }
-    double scale =
-        std::min({1.0, 0.2 * lscale / std::max(umax, 1e-300), 0.1 / std::max(tmax, 1e-300)});
-    double applied = 0.0;
-    static constexpr int NTRY = 12;
-    for (int tries = 0; tries < NTRY; tries++) {
-      const double s = scale - applied;
-      for (int i = 0; i < atom->nlocal; i++)
-        if (atom->mask[i] & groupbit) {
-          const int a = mobile_index[atom->tag[i]];
-          atom->x[i][0] += s * duvec[3 * a];
-          atom->x[i][1] += s * duvec[3 * a + 1];
-          rotate(i, s * duvec[3 * a + 2]);
-        }
-      applied = scale;
-      energy_force(0);
-      const double r_new = residual();
-      const bool accept = r_new < resid;
-      if (accept || tries == NTRY - 1) {
-        assemble = (r_new > 0.1 * resid || tries > 0) ? 1 : 0;
-        resid = r_new;
-        break;
+    // A Newton step that finds no decrease in NHALF halvings is taken back, and damped steps
+    // (Levenberg-Marquardt, mu growing tenfold from MU0) are tried instead; if none decreases
+    // the residual, the relaxation stops there and says so.
+    int accepted = line_search(duvec, resid, NHALF, assemble);
+    for (double mu = MU0; !accepted && mu <= MU_MAX; mu *= 10.0) {
+      int ok = 0;
+      if (me == 0) {
+        ok = solver->solve_damped(rhs, du, mu, REGULARISE * beam->mean_kn()) ? 1 : 0;
+        if (ok) Eigen::Map<Eigen::VectorXd>(duvec.data(), 3 * nmobile) = du;
+        step_factor++;
       }
-      scale *= 0.5;
+      MPI_Bcast(&ok, 1, MPI_INT, 0, world);
+      if (!ok) continue;
+      MPI_Bcast(duvec.data(), 3 * nmobile, MPI_DOUBLE, 0, world);
+      accepted = line_search(duvec, resid, NHALF_DAMPED, assemble);
+      ndamped++;
+    }
+    if (!accepted) {
+      stalled = true;
+      break;
     }
   }
   last_residual = resid;
@@ -1050,6 +1087,48 @@ int FixHFRACRelax::relax_newton()
   return it;
 }
 
+/* The step s du along du (Newton's layout: 3 per mobile disc), s from the step limit down by
+   halving at most nhalf times, until the residual falls below resid. Returns 1 and leaves the
+   discs there (resid the new residual, assemble set when the matrix should be assembled
+   anew), or 0 with the discs back where they started. */
+int FixHFRACRelax::line_search(const std::vector<double> &du, double &resid, int nhalf,
+                               int &assemble)
+{
+  double umax = 0.0, tmax = 0.0;
+  for (int a = 0; a < nmobile; a++) {
+    umax = std::max({umax, std::fabs(du[3 * a]), std::fabs(du[3 * a + 1])});
+    tmax = std::max(tmax, std::fabs(du[3 * a + 2]));
+  }
+  double scale =
+      std::min({1.0, 0.2 * lscale / std::max(umax, 1e-300), 0.1 / std::max(tmax, 1e-300)});
+  double applied = 0.0;
+  auto move_to = [&](double target) {
+    const double s = target - applied;
+    for (int i = 0; i < atom->nlocal; i++)
+      if (mobile(i)) {
+        const int a = mobile_index[atom->tag[i]];
+        atom->x[i][0] += s * du[3 * a];
+        atom->x[i][1] += s * du[3 * a + 1];
+        rotate(i, s * du[3 * a + 2]);
+      }
+    applied = target;
+  };
+  for (int tries = 0; tries <= nhalf; tries++) {
+    move_to(scale);
+    energy_force(0);
+    const double r_new = residual();
+    if (r_new < resid) {
+      assemble = (r_new > 0.1 * resid || tries > 0) ? 1 : 0;
+      resid = r_new;
+      return 1;
+    }
+    scale *= 0.5;
+  }
+  move_to(0.0);
+  energy_force(0);
+  return 0;
+}
+
 /* ----------------------------------------------------------------------
    FIRE on (x, y, l theta) with unit masses; v and omega hold the velocities
 ------------------------------------------------------------------------- */
@@ -1061,7 +1140,7 @@ int FixHFRACRelax::relax_fire()
   double **v = atom->v, **om = atom->omega;
   const double l = lscale;
   for (int i = 0; i < atom->nlocal; i++)
-    if (atom->mask[i] & groupbit) v[i][0] = v[i][1] = om[i][2] = 0.0;
+    if (mobile(i)) v[i][0] = v[i][1] = om[i][2] = 0.0;
   double dt = 0.1 * dtmax, alpha = ALPHA0;
   int npos = 0, it = 0;
   energy_force(0);
@@ -1072,7 +1151,7 @@ int FixHFRACRelax::relax_fire()
     double **f = atom->f, **t = atom->torque;
     double loc[3] = {0, 0, 0}, s[3];
     for (int i = 0; i < atom->nlocal; i++)
-      if (atom->mask[i] & groupbit) {
+      if (mobile(i)) {
         const double ft = t[i][2] / l, vt = om[i][2] * l;
         loc[0] += f[i][0] * v[i][0] + f[i][1] * v[i][1] + ft * vt;
         loc[1] += v[i][0] * v[i][0] + v[i][1] * v[i][1] + vt * vt;
@@ -1083,7 +1162,7 @@ int FixHFRACRelax::relax_fire()
     if (power > 0.0) {
       const double mix = fnorm > 0.0 ? alpha * vnorm / fnorm : 0.0;
       for (int i = 0; i < atom->nlocal; i++)
-        if (atom->mask[i] & groupbit) {
+        if (mobile(i)) {
           v[i][0] = (1.0 - alpha) * v[i][0] + mix * f[i][0];
           v[i][1] = (1.0 - alpha) * v[i][1] + mix * f[i][1];
           om[i][2] = (1.0 - alpha) * om[i][2] + mix * t[i][2] / (l * l);
@@ -1097,11 +1176,11 @@ int FixHFRACRelax::relax_fire()
       dt *= FDEC;
       alpha = ALPHA0;
       for (int i = 0; i < atom->nlocal; i++)
-        if (atom->mask[i] & groupbit) v[i][0] = v[i][1] = om[i][2] = 0.0;
+        if (mobile(i)) v[i][0] = v[i][1] = om[i][2] = 0.0;
     }
     // semi-implicit Euler step
     for (int i = 0; i < atom->nlocal; i++)
-      if (atom->mask[i] & groupbit) {
+      if (mobile(i)) {
         v[i][0] += dt * f[i][0];
         v[i][1] += dt * f[i][1];
         om[i][2] += dt * t[i][2] / (l * l);
@@ -1132,7 +1211,7 @@ int FixHFRACRelax::relax_cg()
   auto fh = [&]() {    // generalized force . direction, with theta scaled by l
     double loc = 0.0;
     for (int i = 0; i < atom->nlocal; i++)
-      if (atom->mask[i] & groupbit)
+      if (mobile(i))
         loc += atom->f[i][0] * atom->v[i][0] + atom->f[i][1] * atom->v[i][1] +
             atom->torque[i][2] * atom->omega[i][2];
     return sum(loc);
@@ -1140,14 +1219,14 @@ int FixHFRACRelax::relax_cg()
   auto ff = [&]() {
     double loc = 0.0;
     for (int i = 0; i < atom->nlocal; i++)
-      if (atom->mask[i] & groupbit)
+      if (mobile(i))
         loc += atom->f[i][0] * atom->f[i][0] + atom->f[i][1] * atom->f[i][1] +
             atom->torque[i][2] * atom->torque[i][2] / (l * l);
     return sum(loc);
   };
   auto move = [&](double a) {
     for (int i = 0; i < atom->nlocal; i++)
-      if (atom->mask[i] & groupbit) {
+      if (mobile(i)) {
         atom->x[i][0] += a * atom->v[i][0];
         atom->x[i][1] += a * atom->v[i][1];
         rotate(i, a * atom->omega[i][2]);
@@ -1159,7 +1238,7 @@ int FixHFRACRelax::relax_cg()
   energy_force(0);
   double resid = residual();
   for (int i = 0; i < atom->nlocal; i++) {
-    if (!(atom->mask[i] & groupbit)) continue;
+    if (!mobile(i)) continue;
     atom->v[i][0] = atom->f[i][0];
     atom->v[i][1] = atom->f[i][1];
     atom->omega[i][2] = atom->torque[i][2] / (l * l);
@@ -1170,7 +1249,7 @@ int FixHFRACRelax::relax_cg()
   int it = 0;
   for (; it < maxiter && resid > tol; it++) {
     for (int i = 0; i < atom->nlocal; i++) {
-      if (!(atom->mask[i] & groupbit)) continue;
+      if (!mobile(i)) continue;
       double *o = &fold[3 * atom->tag[i]];
       o[0] = atom->f[i][0];
       o[1] = atom->f[i][1];
@@ -1179,7 +1258,7 @@ int FixHFRACRelax::relax_cg()
     const double d0 = -fh();    // directional derivative of the energy at 0
     if (d0 >= 0.0) {            // not a descent direction: restart along the force
       for (int i = 0; i < atom->nlocal; i++) {
-        if (!(atom->mask[i] & groupbit)) continue;
+        if (!mobile(i)) continue;
         atom->v[i][0] = atom->f[i][0];
         atom->v[i][1] = atom->f[i][1];
         atom->omega[i][2] = atom->torque[i][2] / (l * l);
@@ -1198,7 +1277,7 @@ int FixHFRACRelax::relax_cg()
     // Polak-Ribiere
     double loc = 0.0;
     for (int i = 0; i < atom->nlocal; i++)
-      if (atom->mask[i] & groupbit) {
+      if (mobile(i)) {
         const double *o = &fold[3 * atom->tag[i]];
         loc += atom->f[i][0] * (atom->f[i][0] - o[0]) + atom->f[i][1] * (atom->f[i][1] - o[1]) +
             atom->torque[i][2] * (atom->torque[i][2] - o[2]) / (l * l);
@@ -1208,7 +1287,7 @@ int FixHFRACRelax::relax_cg()
     if ((it + 1) % nrestart == 0) beta = 0.0;
     gg = gg_new;
     for (int i = 0; i < atom->nlocal; i++) {
-      if (!(atom->mask[i] & groupbit)) continue;
+      if (!mobile(i)) continue;
       atom->v[i][0] = atom->f[i][0] + beta * atom->v[i][0];
       atom->v[i][1] = atom->f[i][1] + beta * atom->v[i][1];
       atom->omega[i][2] = atom->torque[i][2] / (l * l) + beta * atom->omega[i][2];
@@ -1216,6 +1295,134 @@ int FixHFRACRelax::relax_cg()
   }
   last_residual = resid;
   return it;
+}
+
+/* ----------------------------------------------------------------------
+   Loose pieces. A connected component of the beam graph that holds no disc outside the group
+   (no held disc) is carried by contacts and loads alone: with frictionless contacts it has
+   rigid-body modes and in general no equilibrium, so relaxations would stall on it or leave
+   its position to round-off. Rule: such a piece is held where it is, from the relaxation in
+   which it comes loose on (its discs leave the residual and the Newton system; contacts with
+   it still act on the others, as with any held disc). Counted in output [8] and [9].
+------------------------------------------------------------------------- */
+
+inline bool FixHFRACRelax::mobile(int i) const
+{
+  return (atom->mask[i] & groupbit) && !loose[atom->tag[i]];
+}
+
+// the beam graph and the held discs, gathered anew; every component without a held disc loose
+void FixHFRACRelax::find_loose()
+{
+  std::vector<tagint> mine, held;
+  for (int i = 0; i < atom->nlocal; i++) {
+    if (!(atom->mask[i] & groupbit)) held.push_back(atom->tag[i]);
+    for (int m = 0; m < atom->num_bond[i]; m++)
+      if (atom->bond_type[i][m] > 0) {
+        mine.push_back(atom->tag[i]);
+        mine.push_back(atom->bond_atom[i][m]);
+      }
+  }
+  const int nprocs = comm->nprocs;
+  auto allgather = [&](const std::vector<tagint> &v) {
+    int n = v.size();
+    std::vector<int> counts(nprocs), displs(nprocs, 0);
+    MPI_Allgather(&n, 1, MPI_INT, counts.data(), 1, MPI_INT, world);
+    for (int p = 1; p < nprocs; p++) displs[p] = displs[p - 1] + counts[p - 1];
+    std::vector<tagint> all(displs.back() + counts.back());
+    MPI_Allgatherv(v.data(), n, MPI_LMP_TAGINT, all.data(), counts.data(), displs.data(),
+                   MPI_LMP_TAGINT, world);
+    return all;
+  };
+  const auto bonds = allgather(mine), held_all = allgather(held);
+  const tagint ntag = atom->map_tag_max;
+  beam_adj.assign(ntag + 1, {});
+  for (size_t k = 0; k < bonds.size(); k += 2) {
+    beam_adj[bonds[k]].push_back(bonds[k + 1]);
+    beam_adj[bonds[k + 1]].push_back(bonds[k]);
+  }
+  for (auto &a : beam_adj) {    // with newton_bond off each bond is listed twice
+    std::sort(a.begin(), a.end());
+    a.erase(std::unique(a.begin(), a.end()), a.end());
+  }
+  held_tag.assign(ntag + 1, 0);
+  for (tagint t : held_all) held_tag[t] = 1;
+  // every disc reached from a held one by beams is anchored
+  std::vector<char> anchored(held_tag);
+  std::vector<tagint> front(held_all);
+  while (!front.empty()) {
+    const tagint t = front.back();
+    front.pop_back();
+    for (tagint u : beam_adj[t])
+      if (!anchored[u]) {
+        anchored[u] = 1;
+        front.push_back(u);
+      }
+  }
+  bigint nl = 0;
+  for (int i = 0; i < atom->nlocal; i++) nl += !anchored[atom->tag[i]];
+  MPI_Allreduce(MPI_IN_PLACE, &nl, 1, MPI_LMP_BIGINT, MPI_SUM, world);
+  loose.assign(ntag + 1, 0);
+  for (tagint t = 1; t <= ntag; t++) loose[t] = !anchored[t];
+  // atoms that do not exist are marked loose too; harmless, they are never looked up
+  if (graph_built && nl != nloose) loose_changed();
+  nloose = nl;
+  graph_built = true;
+}
+
+/* A beam lo-hi was removed: if lo and hi are no longer connected, one side has come off. Two
+   searches from lo and from hi grow in turn until they meet (the usual case, a few discs
+   away) or one runs out: that side is a piece of its own, loose if it holds no held disc. */
+void FixHFRACRelax::graph_remove(tagint lo, tagint hi)
+{
+  if (!graph_built) return;
+  for (auto [a, b] : {std::make_pair(lo, hi), std::make_pair(hi, lo)}) {
+    auto &v = beam_adj[a];
+    v.erase(std::remove(v.begin(), v.end(), b), v.end());
+  }
+  if (loose[lo] && loose[hi]) return;    // inside a piece that is loose already
+  std::vector<char> seen(beam_adj.size(), 0);    // 1: reached from lo, 2: from hi
+  std::vector<tagint> front[2] = {{lo}, {hi}}, piece[2] = {{lo}, {hi}};
+  seen[lo] = 1;
+  seen[hi] = 2;
+  int done = -1;
+  for (int side = 0; done < 0; side = 1 - side) {
+    if (front[side].empty()) {
+      done = side;
+      break;
+    }
+    std::vector<tagint> next;
+    for (tagint t : front[side])
+      for (tagint u : beam_adj[t]) {
+        if (seen[u] == side + 1) continue;
+        if (seen[u]) return;    // met: still one piece
+        seen[u] = side + 1;
+        next.push_back(u);
+        piece[side].push_back(u);
+      }
+    front[side].swap(next);
+  }
+  bool has_held = false;
+  for (tagint t : piece[done]) has_held = has_held || held_tag[t];
+  if (has_held) {
+    find_loose();    // the other side may have lost its only held discs
+    return;
+  }
+  for (tagint t : piece[done]) loose[t] = 1;
+  bigint nl = 0;
+  for (int i = 0; i < atom->nlocal; i++) nl += loose[atom->tag[i]];
+  MPI_Allreduce(MPI_IN_PLACE, &nl, 1, MPI_LMP_BIGINT, MPI_SUM, world);
+  if (nl != nloose) {
+    nloose = nl;
+    loose_changed();
+  }
+}
+
+// the mobile set changed: the Newton system is rebuilt over the new one
+void FixHFRACRelax::loose_changed()
+{
+  loose_events++;
+  if (method == NEWTON) build_mobile_index();
 }
 
 /* ----------------------------------------------------------------------
@@ -1291,6 +1498,7 @@ bool FixHFRACRelax::break_worst()
   }
 
   remove_bond(tlo, thi);
+  graph_remove(tlo, thi);
   nbroken++;
   step_breaks++;
   for (auto &ifix : modify->get_fix_list())
@@ -1353,6 +1561,11 @@ void FixHFRACRelax::post_run()
                    nbroken, ntiming[T_FORCE], timing[T_FORCE], ntiming[T_ASSEMBLE],
                    timing[T_ASSEMBLE], timing[T_SOLVE], run_linear, run_factor, ntiming[T_UPDATE],
                    timing[T_UPDATE]);
+  if (comm->me == 0 && (nloose || ndamped))
+    utils::logmesg(lmp,
+                   "fix hfrac/relax: {} discs in loose pieces (held where they came loose), {} "
+                   "damped Newton steps\n",
+                   nloose, ndamped);
   if (comm->me == 0 && ntiming[T_REBREAK])
     utils::logmesg(lmp,
                    "fix hfrac/relax: {} removals with their relaxations took {:.4f} s ({:.4g} ms "
@@ -1364,6 +1577,7 @@ void FixHFRACRelax::post_run()
     ntiming[k] = 0;
   }
   run_linear = run_factor = 0;
+  ndamped = 0;
 }
 
 double FixHFRACRelax::compute_scalar()
@@ -1390,6 +1604,8 @@ double FixHFRACRelax::compute_vector(int n)
       return (double) nbroken;
     case 7:
       return step_lambda;
+    case 8:
+      return (double) nloose;
   }
   return 0.0;
 }

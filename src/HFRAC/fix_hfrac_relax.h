@@ -100,9 +100,24 @@ class FixHFRACRelax : public Fix {
   bigint ntiming[NTIMING];          // and how often each part ran
   bigint run_linear, run_factor;    // CG iterations and factorisations in the run
 
+  // Loose pieces: connected components of the beam graph with no disc outside the group. They
+  // have no stiffness of their own against rigid motion, so no equilibrium; they are held
+  // where they are (see the .cpp). The graph is replicated by tag on every rank.
+  std::vector<std::vector<tagint>> beam_adj;    // tag -> bonded tags
+  std::vector<char> held_tag, loose;            // by tag: outside the group; in a loose piece
+  bigint nloose, loose_events;                  // loose discs now; pieces that came loose
+  bool graph_built;
+  void find_loose();
+  void graph_remove(tagint lo, tagint hi);
+  void loose_changed();
+  inline bool mobile(int i) const;    // in the group and not loose
+
   double residual();
   void rotate(int i, double dtheta);
   int relax_newton();
+  int line_search(const std::vector<double> &du, double &resid, int nhalf, int &assemble);
+  bool stalled;        // the last relaxation found no step that lowers the residual
+  bigint ndamped;      // damped (Levenberg-Marquardt) Newton steps in this run
   int relax_fire();
   int relax_cg();
   void build_mobile_index();

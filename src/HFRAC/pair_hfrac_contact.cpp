@@ -152,7 +152,8 @@ void PairHFRACContact::coeff(int narg, char **arg)
   utils::bounds(FLERR, arg[0], 1, atom->ntypes, ilo, ihi, error);
   utils::bounds(FLERR, arg[1], 1, atom->ntypes, jlo, jhi, error);
   const double k = utils::numeric(FLERR, arg[2], false, lmp);
-  if (k < 0.0) error->all(FLERR, 2, "Pair_coeff hfrac/contact kc must be >= 0, not {}", k);
+  if (!(k >= 0.0 && k <= 1e12))
+    error->all(FLERR, 2, "Pair_coeff hfrac/contact kc must lie in [0, 1e12], not {}", k);
 
   int count = 0;
   for (int i = ilo; i <= ihi; i++)
