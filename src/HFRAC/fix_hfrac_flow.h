@@ -119,6 +119,8 @@ class FixHFRACFlow : public Fix, public HFRACBreakObserver {
                       std::vector<double> &r) const;
   int coarse_rounds, nretry;    // refinements in the last solve; solves retried in all
   bigint nrefine;               // refinement solves in all
+  bigint nshort;                // solves left above tol after MAX_REFINE refinements
+  double worst_short;           // the largest relative residual they were left at
   void verify_direct(const std::vector<double> &diag, const std::vector<double> &rhs);
   void fracture_volumes();
   double conductance(int t) const;

@@ -255,15 +255,17 @@ struct FixHFRACRelax::Solver {
   }
 
   /* solve with the present factor while CG converges within maxit iterations, else refactorise
-     and try once more (best effort: Newton's outer loop checks the true residual).
-     Returns 0, or 1 if the factorisation failed. */
+     and solve with the new factor. Returns 0, or 1 if the factorisation failed. */
   int solve(const Eigen::VectorXd &rhs, Eigen::VectorXd &du, double stop, int maxit, int &nlinear,
             int &nfactor)
   {
     if (have_factor && pcg(rhs, du, stop, maxit, nlinear)) return 0;
     nfactor++;
     if (!factor()) return 1;
-    pcg(rhs, du, stop, 10 * maxit, nlinear);
+    // the factor is K's own now: solve with it directly. CG would stop at once on an
+    // indefinite K (a negative curvature p^T K p), and return no step at all (measured on
+    // in.well, packing seed 1, once the contacts' geometric stiffness is in K)
+    du = ldlt.solve(rhs);
     return 0;
   }
 
@@ -363,7 +365,7 @@ FixHFRACRelax::FixHFRACRelax(LAMMPS *_lmp, int narg, char **arg) :
     id_store(nullptr), have_prev(false), have_incr(false), natoms_prev(0), pending(false),
     end_tau(2.0), last_tau(0.0), step_lambda(1.0), nbroken(0), step_breaks(0), step_relax(0),
     step_iter(0), step_linear(0), step_factor(0), last_iter(0), last_residual(0.0), worst_tag(0),
-    nloose(0), loose_events(0), graph_built(false), stalled(false), ndamped(0)
+    nloose(0), loose_events(0), graph_built(false), stalled(false), ndamped(0), norm2(0.0), unbalanced(false), nunbalanced(0)
 {
   method = NEWTON;
   breakflag = 1;
@@ -373,6 +375,7 @@ FixHFRACRelax::FixHFRACRelax(LAMMPS *_lmp, int narg, char **arg) :
   refactor_iters = 30;
   predictflag = 1;
   rewindflag = 0;
+  unconverged_error = 1;
   tol = 1e-6;
   dtmax = 0.0;
 
@@ -428,6 +431,16 @@ FixHFRACRelax::FixHFRACRelax(LAMMPS *_lmp, int narg, char **arg) :
       need("dtmax");
       dtmax = utils::numeric(FLERR, arg[iarg + 1], false, lmp);
       if (dtmax <= 0.0) error->all(FLERR, iarg + 1, "Fix hfrac/relax dtmax must be > 0");
+    } else if (strcmp(arg[iarg], "unconverged") == 0) {
+      need("unconverged");
+      if (strcmp(arg[iarg + 1], "error") == 0)
+        unconverged_error = 1;
+      else if (strcmp(arg[iarg + 1], "continue") == 0)
+        unconverged_error = 0;
+      else
+        error->all(FLERR, iarg + 1,
+                   "Unknown fix hfrac/relax unconverged value {}: use error or continue",
+                   arg[iarg + 1]);
     } else if (strcmp(arg[iarg], "log") == 0) {
       need("log");
       delete[] logname;
@@ -752,11 +765,25 @@ int FixHFRACRelax::relax()
   else
     it = relax_cg();
   step_iter += it;
-  if (last_residual > tol && comm->me == 0)
-    error->warning(FLERR,
-                   "Fix hfrac/relax stopped at residual {:.3g} > tol {:.3g} after {} iterations "
-                   "(step {}, largest on atom {})",
-                   last_residual, tol, it, update->ntimestep, worst_tag);
+  // No beam is removed from a state out of equilibrium: its worst beam would be chosen by
+  // where the iteration stopped, not by the physics (and differ with the rank count)
+  unbalanced = last_residual > tol;
+  if (unbalanced) {
+    const std::string cause = stalled ? "no Newton or damped step lowers the residual"
+                                      : fmt::format("maxiter {} reached", maxiter);
+    if (unconverged_error)
+      error->all(FLERR, Error::NOLASTLINE,
+                 "Fix hfrac/relax: relaxation at step {} stopped at residual {:.3g} > tol {:.3g} "
+                 "after {} iterations ({}; largest on atom {}); no beam is removed from a state "
+                 "out of equilibrium (see doc: unconverged)",
+                 update->ntimestep, last_residual, tol, it, cause, worst_tag);
+    nunbalanced++;
+    if (comm->me == 0)
+      error->warning(FLERR,
+                     "Fix hfrac/relax stopped at residual {:.3g} > tol {:.3g} after {} "
+                     "iterations ({}; step {}, largest on atom {}); no beam removed from it",
+                     last_residual, tol, it, cause, update->ntimestep, worst_tag);
+  }
   return it;
 }
 
@@ -809,34 +836,41 @@ double FixHFRACRelax::energy_force(int vflag, bool final)
 
 double FixHFRACRelax::residual()
 {
-  // largest force or torque / length over the group, and the atom that carries it
+  // largest force or torque / length over the group, and the atom that carries it; also the
+  // sum of their squares (norm2, the merit of Newton's line search)
   struct {
     double r;
     int tag;
   } loc = {0.0, 0}, all;
   double **f = atom->f, **t = atom->torque;
   const double tscale = 1.0 / lscale;
+  double sums[2] = {0.0, 0.0}, tot[2];    // sum of squares, non-finite count
   for (int i = 0; i < atom->nlocal; i++)
     if (mobile(i)) {
-      const double r =
-          std::max({std::fabs(f[i][0]), std::fabs(f[i][1]), std::fabs(t[i][2]) * tscale});
+      const double fx = f[i][0], fy = f[i][1], tz = t[i][2] * tscale;
+      const double r = std::max({std::fabs(fx), std::fabs(fy), std::fabs(tz)});
+      sums[0] += fx * fx + fy * fy + tz * tz;
+      if (!std::isfinite(r)) sums[1] += 1.0;
       if (r > loc.r) {
         loc.r = r;
         loc.tag = (int) atom->tag[i];
       }
     }
-  // a force that is not finite fails every comparison: find it and stop
-  int bad = 0, anybad;
-  for (int i = 0; i < atom->nlocal && !bad; i++)
-    if (mobile(i) &&
-        !(std::isfinite(f[i][0]) && std::isfinite(f[i][1]) && std::isfinite(t[i][2])))
-      bad = (int) atom->tag[i];
-  MPI_Allreduce(&bad, &anybad, 1, MPI_INT, MPI_MAX, world);
-  if (anybad)
+  MPI_Allreduce(sums, tot, 2, MPI_DOUBLE, MPI_SUM, world);
+  if (tot[1] > 0.0) {
+    // a force that is not finite fails every comparison: find it and stop
+    int bad = 0, anybad;
+    for (int i = 0; i < atom->nlocal && !bad; i++)
+      if (mobile(i) &&
+          !(std::isfinite(f[i][0]) && std::isfinite(f[i][1]) && std::isfinite(t[i][2])))
+        bad = (int) atom->tag[i];
+    MPI_Allreduce(&bad, &anybad, 1, MPI_INT, MPI_MAX, world);
     error->all(FLERR, Error::NOLASTLINE,
                "Fix hfrac/relax: force or torque on atom {} is not finite at step {} (check the "
                "coefficients and the loads)",
                anybad, update->ntimestep);
+  }
+  norm2 = tot[0] / (fscale * fscale);
   MPI_Allreduce(&loc, &all, 1, MPI_DOUBLE_INT, MPI_MAXLOC, world);
   worst_tag = all.tag;
   return all.r / fscale;
@@ -921,12 +955,15 @@ void FixHFRACRelax::assemble_local(std::vector<double> &elems)
       const double dx = x[j][0] - x[i][0], dy = x[j][1] - x[i][1];
       const double r2 = dx * dx + dy * dy, dc = contact->contact_distance(i, j);
       if (r2 >= dc * dc) continue;
-      // Gauss-Newton stiffness k n n^T (the negative geometric term is left out)
+      // the exact Hessian of the contact energy: k n n^T - (f / r) (I - n n^T), f the repulsive
+      // force. Without its (negative) geometric part Newton converged only linearly next to
+      // discs held by one beam and pressed into contact (measured on in.well, packing seed 1:
+      // rate 0.36, relaxations stopped at maxiter; with it, quadratic).
       double energy, force, stiff;
-      contact->law(dc - std::sqrt(r2), contact->stiffness(type[i], type[j]), dc, energy, force,
-                   stiff);
-      const double k = stiff / r2;
-      const double nn[3] = {dx * dx * k, dx * dy * k, dy * dy * k};
+      const double r = std::sqrt(r2);
+      contact->law(dc - r, contact->stiffness(type[i], type[j]), dc, energy, force, stiff);
+      const double g = -force / r, k = (stiff - g) / r2;
+      const double nn[3] = {dx * dx * k + g, dx * dy * k, dy * dy * k + g};
       std::fill(el + EL_H, el + ELEM, 0.0);
       double *H = el + EL_H;
       const int rc[2][2] = {{0, 1}, {1, 2}};
@@ -971,6 +1008,7 @@ int FixHFRACRelax::relax_newton()
   // only, and a removed beam is subtracted from it exactly (break_worst).
   int assemble = solver->have_pattern ? 0 : 1;
   MPI_Bcast(&assemble, 1, MPI_INT, 0, world);    // the matrix lives on rank 0
+  int nslow = 0;                                 // iterations that reduced resid by < 10x
   for (; it < maxiter && resid > tol; it++) {
     // residual forces and torques, and the stiffness elements, on rank 0
     res_loc.clear();
@@ -1015,12 +1053,21 @@ int FixHFRACRelax::relax_newton()
         // tangent by the untracked changes only (below TRACK k_n and TRACK_REL of each
         // element), less than the nonlinearity a Newton step leaves. Measured on the tension
         // test: 453 instead of 832 CG iterations, 2.96 s instead of 3.45 s, the same beams.
+        // Once a relaxation has been slow more than once, the untracked changes are what
+        // slows it (near a failure the smallest eigenvalue falls towards them): K is then
+        // the exact tangent, and the factor that followed it only preconditions CG.
         solver->k_held = false;
+        bool filled = false;
         if (solver->have_pattern && solver->have_factor &&
-            solver->follow(TRACK * beam->mean_kn()) &&
-            solver->fill(nmobile, solver->held, solver->held.size() / ELEM, reg)) {
-          solver->k_held = true;
-        } else {
+            solver->follow(TRACK * beam->mean_kn())) {
+          if (nslow > 1)
+            filled = solver->fill(nmobile, elems, nel, reg);
+          else
+            filled = solver->k_held =
+                solver->fill(nmobile, solver->held, solver->held.size() / ELEM, reg);
+        }
+        if (!filled) {
+          solver->k_held = false;
           solver->have_factor = false;
           if (!solver->have_pattern || !solver->fill(nmobile, elems, nel, reg)) {
             solver->build_pattern(nmobile, elems, nel);
@@ -1075,6 +1122,7 @@ int FixHFRACRelax::relax_newton()
       stalled = true;
       break;
     }
+    nslow += assemble;
   }
   last_residual = resid;
   // the counters live on rank 0; every rank reports them (compute_vector)
@@ -1113,11 +1161,15 @@ int FixHFRACRelax::line_search(const std::vector<double> &du, double &resid, int
       }
     applied = target;
   };
+  // The merit is the sum of squares: with the exact tangent every Newton step is a descent
+  // direction for it (d/ds |F|^2 = -2 |F|^2), which the largest component is not (measured:
+  // with it as the merit, relaxations of in.well on packing seed 1 stalled at residual 3).
+  const double merit0 = norm2;
   for (int tries = 0; tries <= nhalf; tries++) {
     move_to(scale);
     energy_force(0);
     const double r_new = residual();
-    if (r_new < resid) {
+    if (norm2 < merit0) {
       assemble = (r_new > 0.1 * resid || tries > 0) ? 1 : 0;
       resid = r_new;
       return 1;
@@ -1126,6 +1178,7 @@ int FixHFRACRelax::line_search(const std::vector<double> &du, double &resid, int
   }
   move_to(0.0);
   energy_force(0);
+  residual();
   return 0;
 }
 
@@ -1468,7 +1521,7 @@ bool FixHFRACRelax::break_worst()
   int lo, hi;
   int64_t kall;
   const double tall = worst_beam(kall);
-  if (!(tall > 1.0)) return false;
+  if (!(tall > 1.0) || unbalanced) return false;
   const tagint tlo = kall / base, thi = kall % base;
 
   // what the log needs, from the one rank whose bond list holds the bond (with newton_bond off
@@ -1561,11 +1614,11 @@ void FixHFRACRelax::post_run()
                    nbroken, ntiming[T_FORCE], timing[T_FORCE], ntiming[T_ASSEMBLE],
                    timing[T_ASSEMBLE], timing[T_SOLVE], run_linear, run_factor, ntiming[T_UPDATE],
                    timing[T_UPDATE]);
-  if (comm->me == 0 && (nloose || ndamped))
+  if (comm->me == 0 && (nloose || ndamped || nunbalanced))
     utils::logmesg(lmp,
                    "fix hfrac/relax: {} discs in loose pieces (held where they came loose), {} "
-                   "damped Newton steps\n",
-                   nloose, ndamped);
+                   "damped Newton steps, {} relaxations stopped above tol\n",
+                   nloose, ndamped, nunbalanced);
   if (comm->me == 0 && ntiming[T_REBREAK])
     utils::logmesg(lmp,
                    "fix hfrac/relax: {} removals with their relaxations took {:.4f} s ({:.4g} ms "
@@ -1577,7 +1630,7 @@ void FixHFRACRelax::post_run()
     ntiming[k] = 0;
   }
   run_linear = run_factor = 0;
-  ndamped = 0;
+  ndamped = nunbalanced = 0;
 }
 
 double FixHFRACRelax::compute_scalar()
