@@ -138,11 +138,72 @@ def test_pores_from_bonds_match_file(tmp):
     ("region far block 100 200 100 200 INF INF\nfix f all hfrac/flow boundary far rate 1\nrun 0",
      "contains no boundary edge"),
     ("fix f all hfrac/flow aperture", "Illegal fix hfrac/flow aperture command: missing argument"),
+    ("fix f all hfrac/flow source 1e200 5 1\nrun 0", "source 1e+200 5 lies outside the simulation box"),
+    ("fix f all hfrac/flow pores ''", "Fix hfrac/flow pores needs a file name"),
+    ("fix f all hfrac/flow p0 1e400", "out of range"),
+    ("fix f all hfrac/flow source 5 5 1\nfix g all hfrac/flow source 5 5 1\nrun 0",
+     "Fix hfrac/flow f and g both apply pressure forces; use force no on one"),
 ])
 def test_errors(tmp, line, message):
     net, data = verify.packing(str(tmp), 10.0, 10.0, 1)
     err = lammps_error(verify.header(data) + "region r block INF 1 INF INF INF INF\n" + line + "\n", tmp)
     assert message in err, err
+
+
+def bad_pores(tmp, edit):
+    """The ERROR line of a run whose pores file was changed by edit(list of triangle rows)."""
+    net, data = verify.packing(str(tmp), 12.0, 12.0, 2, holes=[("circle", 6.0, 6.0, 2.0)])
+    rows = [l for l in open(data + ".triangles") if not l.startswith("#")]
+    rows = edit(rows, net)
+    with open(data + ".bad", "w") as f:
+        f.writelines(rows)
+    return lammps_error(verify.header(data) + f"fix f all hfrac/flow source 3 3 1 pores {data}.bad\nrun 0\n", tmp)
+
+
+def test_pores_file_must_tile_the_bonds(tmp):
+    import math
+    # a triangle next to the well dropped: its wall bond borders no triangle
+    def drop_wall(rows, net):
+        c = np.hypot(*(net.xy - 6.0).T)
+        for k, r in enumerate(rows):
+            ids = [int(v) - 1 for v in r.split()]
+            if (c[ids] < 2.8).sum() >= 2:
+                return rows[:k] + rows[k + 1:]
+        raise AssertionError("no triangle at the well")
+    assert "borders no triangle" in bad_pores(tmp / "a", drop_wall)
+    # extra columns on a line
+    err = bad_pores(tmp / "b", lambda rows, net: [rows[0].rstrip() + " 7\n"] + rows[1:])
+    assert "bad line" in err, err
+    # a triangle listed twice
+    err = bad_pores(tmp / "c", lambda rows, net: rows + [rows[3]])
+    assert "is listed twice" in err, err
+    # a triangle of discs across the well (no bond among its edges, edges far longer than bonds)
+    def across(rows, net):
+        c = np.hypot(*(net.xy - 6.0).T)
+        ang = np.arctan2(*(net.xy - 6.0).T[::-1])
+        wall = np.nonzero(c < 2.8)[0]
+        pick = [wall[np.argmin(np.abs(np.angle(np.exp(1j * (ang[wall] - a)))))] for a in
+                (0.0, 2 * math.pi / 3, 4 * math.pi / 3)]
+        return rows + [" ".join(str(i + 1) for i in pick) + "\n"]
+    err = bad_pores(tmp / "d", across)
+    assert "longer than 1.5 x the longest bond" in err or "has no bond among its edges" in err, err
+
+
+def test_isolated_cracks_every_pore_matches_elimination(tmp):
+    # cracks joined to nothing at fracture/matrix contrasts up to 1e14: a Krylov solve to
+    # relative residual tol leaves their mean pressure off by ~tol x contrast (0.12 of the
+    # pressure range at 1e14 before the refinement); the target is 1e-6 of the range (1)
+    r = verify.isolated(str(tmp))
+    assert len(r["cases"]) == 8 * 3
+    for c in r["cases"]:
+        assert c["max_diff"] < 1e-6, c
+
+
+def test_wellbore_pore_with_two_throats_to_the_well(tmp):
+    # the second solve sets the matrix again: both throats of the pore must stay in its row
+    r = verify.wellbore(str(tmp))
+    assert r["pores_with_two_well_throats"] >= 1
+    assert r["max_diff"] < 1e-9, r    # tol 1e-12 on a system of condition ~1e2-1e3
 
 
 def test_requires_beam_bonds(tmp):

@@ -184,6 +184,12 @@ BAD_FIX = [
     ("fix qs all hfrac/relax break maybe", "Expected boolean parameter instead of 'maybe'"),
     ("fix qs all hfrac/relax predict maybe", "Expected boolean parameter instead of 'maybe'"),
     ("fix qs all hfrac/relax rewind 2", "Expected boolean parameter instead of '2'"),
+    ("fix qs all hfrac/relax tol 1e-300", "Fix hfrac/relax tol must lie in [1e-12, 1), not 1e-300"),
+    ("fix qs all hfrac/relax unconverged maybe", "Unknown fix hfrac/relax unconverged value maybe"),
+    ("fix qs all hfrac/relax\nfix qs2 all hfrac/relax",
+     "Only one fix hfrac/relax may be defined; fix qs2 is another"),
+    ("group g id 1\nset group g diameter 0.0\nfix qs all hfrac/relax",
+     "Bond style hfrac/beam: atom 1 has radius 0; radii must be > 0 and finite"),
 ]
 
 
@@ -192,6 +198,63 @@ def test_bad_fix_input(tmp, line, message):
     data = cantilever(tmp, 3)
     err = lammps_error(header(data) + line + "\nrun 0\n", tmp)
     assert message in err, err
+
+
+def test_loose_piece_is_held_and_counted(tmp, lmps):
+    """A chain clamped at disc 1 whose bond 4-5 is missing: discs 5-10 are a piece with no held
+    disc. Under a load on every disc it has no equilibrium (it would drift away); the rule
+    holds it where it is, so the relaxation converges on the rest and the piece does not move."""
+    n = 10
+    xy = np.array([[float(i), 0.0] for i in range(n)])
+    bonds = np.array([[i, i + 1] for i in range(n - 1) if i != 3])
+    write_data(tmp / "cut.data", Network(xy, np.full(n, 0.5), bonds, (-2, n + 2, -5, 5)))
+    lmp = lmps()
+    commands(lmp, header(tmp / "cut.data", bond_coeff="bond_coeff * kn 1.0 0 ratio 0.2"))
+    commands(lmp, """
+group clamp id 1
+group free subtract all clamp
+fix load free addforce 0.0 1e-6 0.0
+fix qs free hfrac/relax tol 1e-10 break no
+run 0 post no
+""")
+    ids = lmp.numpy.extract_atom("id")
+    y = lmp.numpy.extract_atom("x")[:, 1]
+    assert lmp.numpy.extract_fix("qs", 0, 1, 8) == n - 4    # [9]: discs 5..10 loose
+    assert lmp.numpy.extract_fix("qs", 0, 1, 3) < 1e-10     # the rest is in equilibrium
+    assert np.all(y[ids >= 5] == 0.0)                        # the loose piece was not moved
+    assert np.all(y[(ids > 1) & (ids <= 4)] > 0.0)           # the bonded part bent under the load
+
+
+def test_unconverged_relaxation_stops_or_breaks_nothing(tmp):
+    # maxiter 1 cannot reach tol on a loaded cantilever: by default the run stops with the
+    # cause; with unconverged continue it warns and removes no beam from that state
+    data = cantilever(tmp, 6)
+    text = header(data, bond_coeff="bond_coeff * kn 1.0 0 ratio 0.2 epsc 1e-9 0 phic 1e-9 0") + """
+group clamp id 1
+group free subtract all clamp
+fix load free addforce 0.0 1e-3 0.0
+fix qs free hfrac/relax tol 1e-10 maxiter 1 {extra}
+run 0 post no
+"""
+    err = lammps_error(text.format(extra=""), tmp)
+    assert "stopped at residual" in err and "maxiter 1 reached" in err, err
+    assert "no beam is removed from a state out of equilibrium" in err, err
+    p = run_lmp(text.format(extra="unconverged continue") + 'print "broken $(f_qs)"\n', tmp)
+    assert "no beam removed from it" in p.stdout
+    assert "broken 0" in p.stdout    # every beam is far past eq. 3, none was removed
+
+
+def test_non_finite_force_stops(tmp):
+    data = cantilever(tmp, 4)
+    err = lammps_error(header(data) + """
+variable big equal 1e308*10
+group clamp id 1
+group free subtract all clamp
+fix load free addforce v_big 0.0 0.0
+fix qs free hfrac/relax
+run 0
+""", tmp)
+    assert "force or torque on atom" in err and "is not finite" in err, err
 
 
 def test_fix_needs_beam_bond_style(tmp):

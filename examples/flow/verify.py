@@ -298,17 +298,20 @@ def cracked(workdir, nx, ny, segments):
     return net, data, int(cut.sum())
 
 
-def reference_solve(pores_path, throats_path, dt, porosity, p0, fixed):
+def reference_solve(pores_path, throats_path, dt, porosity, p0, fixed, rates=()):
     """One backward Euler step of the dumped lattice, solved by Gaussian elimination that keeps
     the conductances and the storage apart (Grassmann-Taksar-Heyman style): every operation
     adds positive numbers, so the answer is accurate to rounding componentwise, whatever the
     contrast; a plain LU of the same matrix loses the storage of a highly conductive cluster
-    to cancellation. Independent of the fix's own solvers. fixed: boundary values by index."""
+    to cancellation. Independent of the fix's own solvers. fixed: boundary values by index;
+    rates: injection rates of the rate boundaries (nodes after the pores, in order)."""
     P = pores(pores_path)
     th = np.atleast_2d(np.loadtxt(throats_path, comments="#"))
-    n = len(P)
-    s = porosity * P[:, 3] / dt    # conductance to ground: storage, and fixed boundaries
+    n = len(P) + len(rates)
+    s = np.zeros(n)    # conductance to ground: storage, and fixed boundaries
+    s[:len(P)] = porosity * P[:, 3] / dt
     g = s * p0
+    g[len(P):] = rates
     T = np.zeros((n, n))
     for _, _, a, b, _, _, c in th:
         a, b = int(a), int(b)
@@ -376,6 +379,34 @@ run 1
     return res
 
 
+def wellbore(out, seed=9, size=30.0, tol=1e-12):
+    """Two steps of injection at a rate into a wellbore (a rate boundary node) of a packing,
+    outer edge at pressure 0: every pore at the second step against reference_solve (from the
+    first step's pressures). On packing seed 9 a pore has two edges on the wellbore, so two
+    throats to its node: its matrix row must hold both, also when the matrix is set again."""
+    wd = os.path.join(out, "wellbore")
+    c = 0.5 * size
+    _, data = packing(wd, size, size, seed, holes=[("circle", c, c, 2.0)])
+    text = header(data) + """timestep 1.0
+region well sphere {c} {c} 0 3.0 side in
+region outer block 0.8 {hi} 0.8 {hi} INF INF side out
+fix flow all hfrac/flow lambda 1.0 porosity 0.1 tol {tol} boundary well rate 1e-3 &
+    boundary outer pressure 0.0 pores {data}.triangles dump 1 w
+run 2
+""".format(tol=tol, data=data, c=c, hi=size - 0.8)
+    wall = run(wd, text)
+    th = np.atleast_2d(np.loadtxt(os.path.join(wd, "w.2.throats"), comments="#"))
+    P1, P2 = pores(os.path.join(wd, "w.1.pores")), pores(os.path.join(wd, "w.2.pores"))
+    to_well = th[th[:, 3] == len(P2)]
+    _, per_pore = np.unique(to_well[:, 2], return_counts=True)
+    # boundary 0 is the well (a rate; no storage, so its p0 does not matter), 1 the outer edge
+    ref = reference_solve(os.path.join(wd, "w.2.pores"), os.path.join(wd, "w.2.throats"), 1.0, 0.1,
+                          np.r_[P1[:, 2], 0.0], [None, 0.0], rates=[1e-3])
+    diff = np.abs(P2[:, 2] - ref[:len(P2)]).max() / np.abs(ref).max()
+    return {"wall_s": wall, "pores_with_two_well_throats": int((per_pore > 1).sum()),
+            "max_diff": float(diff)}
+
+
 def ranks(out, nps=(1, 2, 4)):
     """hypre solutions for 1, 2 and 4 ranks (Theis case, smaller): largest pressure difference
     relative to the largest pressure."""
@@ -396,7 +427,7 @@ run 20
 
 
 CASES = {"theis": theis, "erfc": erfc, "cubic": cubic, "balance": balance, "contrast": contrast,
-         "isolated": isolated,
+         "isolated": isolated, "wellbore": wellbore,
          "ranks": ranks}
 
 

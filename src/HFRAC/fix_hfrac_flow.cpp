@@ -1080,8 +1080,12 @@ void FixHFRACFlow::solve()
       y[row] = 0.0;
     }
     int its;
+    // a correction that stops short of tol relative to its own (rounding-sized) right-hand
+    // side still lowers the residual: the loop judges it by the exact residual; only a
+    // hypre error or a non-finite answer stops the run
     err = solver->solve(b, y, its, last_relres, msg);
     last_iter += its;
+    err = err && (msg != "not converged" || !std::isfinite(last_relres));
     MPI_Allreduce(&err, &anyerr, 1, MPI_INT, MPI_MAX, world);
     if (anyerr)
       error->all(FLERR,
