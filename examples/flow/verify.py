@@ -166,24 +166,7 @@ run {steps[-1]}
 
 def channel(workdir, nx=40, ny=8):
     """A triangular lattice with the bonds between rows ny/2 - 1 and ny/2 broken."""
-    os.makedirs(workdir, exist_ok=True)
-    net = triangular_lattice(nx, ny, periodic=(False, False))
-    row = np.round(net.xy[:, 1] / (math.sqrt(3) / 2)).astype(int)
-    j0 = ny // 2 - 1
-    b = net.bonds
-    cut = ((row[b[:, 0]] == j0) & (row[b[:, 1]] == j0 + 1)) | ((row[b[:, 1]] == j0) & (row[b[:, 0]] == j0 + 1))
-    # the pores: every 3-cycle of the full lattice
-    adj = [set() for _ in range(net.n)]
-    for i, j in b:
-        adj[i].add(j)
-        adj[j].add(i)
-    net.triangles = np.array(sorted({tuple(sorted((i, j, k))) for i in range(net.n) for j in adj[i]
-                                     for k in adj[i] & adj[j]}))
-    write_triangles(os.path.join(workdir, "disc.data.triangles"), net)
-    net.bonds = b[~cut]
-    data = os.path.join(workdir, "disc.data")
-    write_data(data, net)
-    return net, data, int(cut.sum())
+    return cracked(workdir, nx, ny, [(ny // 2 - 1, -math.inf, math.inf)])
 
 
 def cubic(out, nx=40, ny=8, b=0.05, tol=1e-12):

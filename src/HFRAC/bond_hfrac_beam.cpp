@@ -322,8 +322,8 @@ void BondHFRACBeam::coeff(int narg, char **arg)
   // a spread above the mean would make the redrawn positive Gaussian another distribution, and
   // k_s/k_n or Phi beyond 1e3 makes the tangent too ill-conditioned for 16 digits
   const std::pair<const char *, double> values[] = {
-      {"kn mean", kn_m},     {"kn sd", kn_s},       {"ratio", ks_ratio}, {"epsc mean", ec_m},
-      {"epsc sd", ec_s},     {"phic mean", pc_m},   {"phic sd", pc_s},   {"Phi", phi_shear}};
+      {"kn mean", kn_m}, {"kn sd", kn_s},     {"ratio", ks_ratio}, {"epsc mean", ec_m},
+      {"epsc sd", ec_s}, {"phic mean", pc_m}, {"phic sd", pc_s},   {"Phi", phi_shear}};
   for (auto &[name, v] : values)
     if (!std::isfinite(v))
       error->all(FLERR, "bond_coeff hfrac/beam {} must be finite, not {}", name, v);

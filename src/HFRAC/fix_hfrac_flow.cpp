@@ -267,8 +267,8 @@ void FixHFRACFlow::init()
     for (auto &ifix : modify->get_fix_by_style("^hfrac/flow$"))
       if (ifix != this && dynamic_cast<FixHFRACFlow *>(ifix)->forceflag)
         error->all(FLERR,
-                   "Fix hfrac/flow {} and {} both apply pressure forces; use force no on one",
-                   id, ifix->id);
+                   "Fix hfrac/flow {} and {} both apply pressure forces; use force no on one", id,
+                   ifix->id);
 
   if (!built) build_lattice();
   update_broken_from_bonds();
@@ -616,8 +616,8 @@ void FixHFRACFlow::check_pores_against_bonds()
         sides[k].side == sides[k - 1].side) {
       const auto &a = pore_atoms[sides[k - 1].tri], &b = pore_atoms[sides[k].tri];
       if (a == b)
-        error->all(FLERR, "Fix hfrac/flow pores file {}: triangle {} is listed twice",
-                   pores_file, name(a));
+        error->all(FLERR, "Fix hfrac/flow pores file {}: triangle {} is listed twice", pores_file,
+                   name(a));
       error->all(FLERR, "Fix hfrac/flow pores file {}: triangles {} and {} overlap at edge {}-{}",
                  pores_file, name(a), name(b), sides[k].u, sides[k].v);
     }
@@ -627,8 +627,8 @@ void FixHFRACFlow::check_pores_against_bonds()
       return std::tie(x.u, x.v, x.side) < std::tie(y.u, y.v, y.side);
     });
     if (it == sides.end() || it->u != b.first || it->v != b.second)
-      error->all(FLERR, "Fix hfrac/flow pores file {}: bond {}-{} borders no triangle",
-                 pores_file, b.first, b.second);
+      error->all(FLERR, "Fix hfrac/flow pores file {}: bond {}-{} borders no triangle", pores_file,
+                 b.first, b.second);
   }
 }
 
@@ -1380,8 +1380,8 @@ void FixHFRACFlow::post_run()
                    "{:.3g}) in all; this run's wall "
                    "time in assembly {:.3f} s, AMG setup {:.3f} s, Krylov solve {:.3f} s, "
                    "gather and volumes {:.3f} s\n",
-                   nsolve, nsetup, nrefine, nretry, nshort, worst_short, time_assemble, setup, solve,
-                   time_gather);
+                   nsolve, nsetup, nrefine, nretry, nshort, worst_short, time_assemble, setup,
+                   solve, time_gather);
 }
 
 double FixHFRACFlow::compute_vector(int n)

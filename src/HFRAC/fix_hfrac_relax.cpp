@@ -365,7 +365,8 @@ FixHFRACRelax::FixHFRACRelax(LAMMPS *_lmp, int narg, char **arg) :
     id_store(nullptr), have_prev(false), have_incr(false), natoms_prev(0), pending(false),
     end_tau(2.0), last_tau(0.0), step_lambda(1.0), nbroken(0), step_breaks(0), step_relax(0),
     step_iter(0), step_linear(0), step_factor(0), last_iter(0), last_residual(0.0), worst_tag(0),
-    nloose(0), loose_events(0), graph_built(false), stalled(false), ndamped(0), norm2(0.0), unbalanced(false), nunbalanced(0)
+    nloose(0), loose_events(0), graph_built(false), stalled(false), ndamped(0), norm2(0.0),
+    unbalanced(false), nunbalanced(0)
 {
   method = NEWTON;
   breakflag = 1;
@@ -1433,7 +1434,7 @@ void FixHFRACRelax::graph_remove(tagint lo, tagint hi)
     auto &v = beam_adj[a];
     v.erase(std::remove(v.begin(), v.end(), b), v.end());
   }
-  if (loose[lo] && loose[hi]) return;    // inside a piece that is loose already
+  if (loose[lo] && loose[hi]) return;            // inside a piece that is loose already
   std::vector<char> seen(beam_adj.size(), 0);    // 1: reached from lo, 2: from hi
   std::vector<tagint> front[2] = {{lo}, {hi}}, piece[2] = {{lo}, {hi}};
   seen[lo] = 1;
