@@ -37,7 +37,8 @@ def run(args):
     var = {"data": data, "seed": args.seed, "sign": 1 if args.mode == "tension" else -1,
            "de": args.de, "steps": args.steps, "tol": args.tol, "method": args.method,
            "compress": args.compression, "out": args.out, "potdir": os.path.join(TOP, "potentials"),
-           "pot": args.pot, "maxiter": args.maxiter, "rewind": args.rewind}
+           "pot": args.pot, "maxiter": args.maxiter, "rewind": args.rewind,
+           "unconverged": args.unconverged}
     cmd = sum((["-var", k, str(v)] for k, v in var.items()), [])
     log = os.path.join(args.out, "log.lammps")
     t0 = time.perf_counter()
@@ -68,10 +69,17 @@ def analyse(args, wall):
            "seed": args.seed, "packing_seed": args.packing_seed, "de": args.de, "tol": args.tol,
            "method": args.method, "compression_in_eq3": args.compression, "ranks": args.np,
            "pot": args.pot, "maxiter": args.maxiter, "rewind": args.rewind,
-           "unconverged_relaxations": unconverged(args.out)}
+           "unconverged": args.unconverged, "unconverged_relaxations": unconverged(args.out),
+           "first_unconverged_step": first_unconverged(s, args.tol)}
     with open(os.path.join(args.out, "uniaxial.json"), "w") as f:
         json.dump(res, f, indent=1)
     return res, s, ip
+
+
+def first_unconverged(s, tol):
+    """The first load step that ended above the tolerance (None: none did)."""
+    bad = s[s[:, 7] > tol]
+    return int(bad[0, 0]) if len(bad) else None
 
 
 def unconverged(out):
@@ -158,6 +166,9 @@ def main(argv=None):
                     help="Newton iterations per relaxation (default 100; compression 20)")
     ap.add_argument("--rewind", default="no",
                     help="cut a load step back to the load at which the first beam fails")
+    ap.add_argument("--unconverged", default=None,
+                    help="error or continue: a relaxation above tol stops the run, or ends it "
+                         "after that load step (default error; compression continue)")
     ap.add_argument("--np", type=int, default=1)
     ap.add_argument("--no-plots", action="store_true")
     ap.add_argument("--out", default=os.path.join(HERE, "out"))
@@ -167,9 +178,11 @@ def main(argv=None):
     if args.steps is None:
         args.steps = 400
     if args.maxiter is None:
+        args.maxiter = 100
+    if args.unconverged is None:
         # after the compressive peak, sliding and crushing blocks need not have a nearby
-        # equilibrium: relaxations that stop early print a warning (see README)
-        args.maxiter = 100 if args.mode == "tension" else 20
+        # equilibrium: the run ends after the first load step that stops above tol (README)
+        args.unconverged = "error" if args.mode == "tension" else "continue"
     args.out = os.path.abspath(args.out)
     wall = run(args)
     res, s, ip = analyse(args, wall)
