@@ -48,6 +48,8 @@ def test_contrast_and_time_step_extremes(tmp):
         # discrete maximum principle: boundaries at 0 and 1, initial 0.5
         assert c["p_min"] >= -bound and c["p_max"] <= 1 + bound, c
         assert c["diff_direct"] <= max(bound, 1e-14), c
+        # every pore against an elimination independent of the fix (pressure range 1)
+        assert c["diff_reference"] < 1e-9, c
 
 
 def test_ranks_same_pressures(tmp):

@@ -243,12 +243,18 @@ run 1
     rows = printed(os.path.join(wd, "contrast.txt"))
     res = {"wall_s": wall, "cases": []}
     for r in rows[rows[:, 3] > 0]:    # fix print also writes a row at the setup of each run
-        P = pores(os.path.join(wd, f"c{int(r[0])}_{int(r[1])}.1.pores"))[:, 2]
+        stem = os.path.join(wd, f"c{int(r[0])}_{int(r[1])}.1")
+        P = pores(stem + ".pores")[:, 2]
+        # against the elimination of reference_solve, which shares nothing with the fix's solvers
+        # (verify yes solves the fix's own assembled system)
+        ref = reference_solve(stem + ".pores", stem + ".throats", 10.0 ** r[1], 0.1, 0.5, [1.0, 0.0])
         res["cases"].append({"ratio_exp": int(r[0]), "dt_exp": int(r[1]), "diff_direct": r[2],
+                             "diff_reference": float(np.abs(P - ref).max()),
                              "cond": r[3], "iterations": int(r[4]), "relres": r[5],
                              "p_min": float(P.min()), "p_max": float(P.max()),
                              "finite": bool(np.isfinite(P).all())})
     res["max_diff_direct"] = max(c["diff_direct"] for c in res["cases"])
+    res["max_diff_reference"] = max(c["diff_reference"] for c in res["cases"])
     res["max_cond"] = max(c["cond"] for c in res["cases"])
     res["tol"] = tol
     return res

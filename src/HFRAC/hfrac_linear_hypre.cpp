@@ -154,7 +154,6 @@ class HypreSolver : public LinearSolver {
       HYPRE_PCGSetMaxIter(krylov, maxiter);
       HYPRE_PCGSetTwoNorm(krylov, 1);
       HYPRE_PCGSetRelChange(krylov, 0);
-      HYPRE_PCGSetRecomputeResidual(krylov, 1);
       HYPRE_PCGSetPrintLevel(krylov, 0);
       HYPRE_PCGSetPrecond(krylov, (HYPRE_PtrToSolverFcn) HYPRE_BoomerAMGSolve,
                           (HYPRE_PtrToSolverFcn) HYPRE_BoomerAMGSetup, amg);
