@@ -263,3 +263,65 @@ def test_fix_needs_beam_bond_style(tmp):
         "bond_coeff * kn", "bond_coeff * 1.0 1.0 #")
     err = lammps_error(text + "fix qs all hfrac/relax\nrun 0\n", tmp)
     assert "Fix hfrac/relax requires bond_style hfrac/beam" in err, err
+
+
+def confined(tmp, sxx, syy, seed=5, size=30.0, extra=""):
+    """A packing confined by fix hfrac/confine and relaxed, held only at the disc nearest its
+    centre (which removes the rigid-body modes); returns the printed RESULT values."""
+    from hfrac.packing import write_triangles
+    net = pack(size, size, seed=seed)
+    write_data(tmp / "c.data", net)
+    write_triangles(str(tmp / "c.data") + ".triangles", net)
+    c, lo, hi = 0.5 * size, 0.25 * size, 0.75 * size
+    text = header(tmp / "c.data") + f"""
+variable d atom sqrt((x-{c})^2+(y-{c})^2)
+compute dmin all reduce min v_d
+run 0
+variable near atom v_d<=$(c_dmin)+1e-9
+group centre variable near
+group mobile subtract all centre
+region everywhere block INF INF INF INF INF INF
+fix conf all hfrac/confine sxx {sxx} syy {syy} pores {tmp / 'c.data'}.triangles region everywhere {extra}
+fix qs mobile hfrac/relax tol 1e-10 break no
+compute s all stress/atom NULL virial
+compute sx all reduce sum c_s[1]
+compute sy all reduce sum c_s[2]
+variable inner atom (x>{lo})&&(x<{hi})&&(y>{lo})&&(y<{hi})
+variable sxin atom c_s[1]*v_inner
+variable syin atom c_s[2]*v_inner
+compute sxi all reduce sum v_sxin
+compute syi all reduce sum v_syin
+run 0
+print "RESULT $(c_sx/f_conf[3]) $(c_sy/f_conf[3]) $(c_sxi/{(hi - lo) ** 2}) $(c_syi/{(hi - lo) ** 2}) $(f_conf[4]) $(f_conf[5]) $(f_qs[4])"
+"""
+    p = run_lmp(text, tmp)
+    line = [l for l in p.stdout.splitlines() if l.startswith("RESULT")][-1]
+    return [float(v) for v in line.split()[1:]]
+
+
+@pytest.mark.parametrize("seed", [5, 6])
+def test_confinement_gives_the_prescribed_stress(tmp, seed):
+    # compression positive in, LAMMPS's tension-positive stress out. The sample average is the
+    # prescribed stress to the strain (~2e-3: the tractions are dead loads on the reference
+    # geometry); a 15 x 15 window of a random lattice scatters by a few percent (measured
+    # 0.7-2.6 % on seeds 5 and 6: discs counted by their centres)
+    sx, sy, sxi, syi, fx, fy, resid = confined(tmp, 1e-3, 2e-3, seed=seed)
+    assert resid < 1e-10
+    assert abs(fx) < 1e-15 and abs(fy) < 1e-15    # a closed boundary: no net force
+    assert sx == pytest.approx(-1e-3, rel=0.01) and sy == pytest.approx(-2e-3, rel=0.01)
+    assert sxi == pytest.approx(-1e-3, rel=0.05) and syi == pytest.approx(-2e-3, rel=0.05)
+
+
+def test_confine_bad_input(tmp):
+    data = cantilever(tmp, 3)
+    for line, message in [
+        ("fix c all hfrac/confine pores x region r", "needs at least one of sxx, syy, sxy"),
+        ("fix c all hfrac/confine sxx 1 region r", "needs a pores file"),
+        ("fix c all hfrac/confine sxx 1 pores x", "needs a region"),
+        ("fix c all hfrac/confine sxx 1 pores x region nowhere\nrun 0", "region nowhere does not exist"),
+        ("fix c all hfrac/confine sxx 1e400 pores x region r", "out of range"),
+        ("fix c all hfrac/confine syy", "Illegal fix hfrac/confine syy command: missing argument"),
+        ("fix c all hfrac/confine sxx 1 pores x region r bogus 2", "Unknown fix hfrac/confine keyword bogus"),
+    ]:
+        err = lammps_error(header(data) + "region r block INF INF INF INF INF INF\n" + line + "\nrun 0\n", tmp)
+        assert message in err, (line, err)

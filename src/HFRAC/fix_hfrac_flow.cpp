@@ -39,6 +39,7 @@
 #include "error.h"
 #include "force.h"
 #include "hfrac_linear.h"
+#include "hfrac_pore_lattice.h"
 #include "hfrac_reference.h"
 #include "math_const.h"
 #include "memory.h"
@@ -305,86 +306,6 @@ void FixHFRACFlow::pre_force(int)
    the lattice (every rank builds the same one)
 ------------------------------------------------------------------------- */
 
-namespace {
-// every rank's values, concatenated in rank order
-template <typename T>
-std::vector<T> allgatherv(const std::vector<T> &mine, MPI_Datatype type, MPI_Comm comm)
-{
-  int nprocs, n = mine.size();
-  MPI_Comm_size(comm, &nprocs);
-  std::vector<int> counts(nprocs), displs(nprocs, 0);
-  MPI_Allgather(&n, 1, MPI_INT, counts.data(), 1, MPI_INT, comm);
-  for (int p = 1; p < nprocs; p++) displs[p] = displs[p - 1] + counts[p - 1];
-  std::vector<T> all(displs.back() + counts.back());
-  MPI_Allgatherv(mine.data(), n, type, all.data(), counts.data(), displs.data(), type, comm);
-  return all;
-}
-
-struct RefGeom {
-  std::vector<double> x, y;    // by tag
-  double lx = 0.0, ly = 0.0;
-  void delta(tagint a, tagint b, double &dx, double &dy) const
-  {
-    dx = x[b] - x[a];
-    dy = y[b] - y[a];
-    if (lx > 0.0) dx -= lx * std::round(dx / lx);
-    if (ly > 0.0) dy -= ly * std::round(dy / ly);
-  }
-};
-
-RefGeom gather_reference(LAMMPS *lmp, std::vector<char> &present)
-{
-  Atom *atom = lmp->atom;
-  const int idx = reference_index(lmp);
-  double **ref = atom->darray[idx];
-  std::vector<double> mine;
-  double box[2] = {0.0, 0.0};
-  for (int i = 0; i < atom->nlocal; i++) {
-    mine.push_back((double) atom->tag[i]);
-    mine.push_back(ref[i][REF_X]);
-    mine.push_back(ref[i][REF_Y]);
-    box[0] = std::max(box[0], ref[i][REF_LX]);
-    box[1] = std::max(box[1], ref[i][REF_LY]);
-  }
-  const auto all = allgatherv(mine, MPI_DOUBLE, lmp->world);
-  RefGeom g;
-  MPI_Allreduce(box, &g.lx, 1, MPI_DOUBLE, MPI_MAX, lmp->world);
-  MPI_Allreduce(box + 1, &g.ly, 1, MPI_DOUBLE, MPI_MAX, lmp->world);
-  const tagint ntag = atom->map_tag_max;
-  g.x.assign(ntag + 1, 0.0);
-  g.y.assign(ntag + 1, 0.0);
-  present.assign(ntag + 1, 0);
-  for (size_t k = 0; k < all.size(); k += 3) {
-    const auto t = (tagint) all[k];
-    g.x[t] = all[k + 1];
-    g.y[t] = all[k + 2];
-    present[t] = 1;
-  }
-  return g;
-}
-
-// all bonds present now, as sorted unique (lower tag, higher tag) pairs
-std::vector<std::pair<tagint, tagint>> gather_bonds(LAMMPS *lmp)
-{
-  Atom *atom = lmp->atom;
-  std::vector<tagint> mine;
-  for (int i = 0; i < atom->nlocal; i++)
-    for (int m = 0; m < atom->num_bond[i]; m++) {
-      if (atom->bond_type[i][m] <= 0) continue;
-      const tagint a = atom->tag[i], b = atom->bond_atom[i][m];
-      mine.push_back(std::min(a, b));
-      mine.push_back(std::max(a, b));
-    }
-  const auto all = allgatherv(mine, MPI_LMP_TAGINT, lmp->world);
-  std::vector<std::pair<tagint, tagint>> pairs;
-  pairs.reserve(all.size() / 2);
-  for (size_t k = 0; k < all.size(); k += 2) pairs.emplace_back(all[k], all[k + 1]);
-  std::sort(pairs.begin(), pairs.end());
-  pairs.erase(std::unique(pairs.begin(), pairs.end()), pairs.end());
-  return pairs;
-}
-}    // namespace
-
 static RefGeom geom;    // reference positions by tag, valid while a lattice is built
 
 void FixHFRACFlow::build_lattice()
@@ -403,41 +324,7 @@ void FixHFRACFlow::build_lattice()
   if (!pore_atoms.empty()) {
     // from a restart file
   } else if (!pores_file.empty()) {
-    std::vector<tagint> flat;
-    int n = 0;
-    if (comm->me == 0) {
-      FILE *fp = fopen(pores_file.c_str(), "r");
-      if (!fp)
-        error->one(FLERR, "Cannot open fix hfrac/flow pores file {}: {}", pores_file,
-                   utils::getsyserror());
-      char line[256];
-      while (fgets(line, sizeof(line), fp)) {
-        if (line[0] == '#' || strspn(line, " \t\r\n") == strlen(line)) continue;
-        long long a, b, c;
-        int end = 0;
-        if (sscanf(line, "%lld %lld %lld %n", &a, &b, &c, &end) != 3 || line[end] != '\0') {
-          fclose(fp);
-          error->one(FLERR, "Fix hfrac/flow pores file {}: bad line: {}", pores_file,
-                     utils::trim(line));
-        }
-        flat.push_back(a);
-        flat.push_back(b);
-        flat.push_back(c);
-      }
-      fclose(fp);
-      n = flat.size();
-    }
-    MPI_Bcast(&n, 1, MPI_INT, 0, world);
-    flat.resize(n);
-    MPI_Bcast(flat.data(), n, MPI_LMP_TAGINT, 0, world);
-    for (int k = 0; k < n; k += 3) {
-      std::array<tagint, 3> t = {flat[k], flat[k + 1], flat[k + 2]};
-      for (tagint a : t)
-        if (a < 1 || a >= (tagint) present.size() || !present[a])
-          error->all(FLERR, "Fix hfrac/flow pores file {}: atom {} does not exist", pores_file, a);
-      std::sort(t.begin(), t.end());
-      pore_atoms.push_back(t);
-    }
+    pore_atoms = read_pores_file(lmp, pores_file, "Fix hfrac/flow", present);
     check_pores_against_bonds();
   } else {
     // faces among the 3-cycles of the bond graph: on each side of each edge, the smallest

@@ -6,6 +6,7 @@
 #include "version.h"
 
 #include "bond_hfrac_beam.h"
+#include "fix_hfrac_confine.h"
 #include "fix_hfrac_flow.h"
 #include "fix_hfrac_relax.h"
 #include "pair_hfrac_contact.h"
@@ -25,6 +26,11 @@ static Pair *contact_creator(LAMMPS *lmp)
 static Fix *flow_creator(LAMMPS *lmp, int argc, char **argv)
 {
   return new FixHFRACFlow(lmp, argc, argv);
+}
+
+static Fix *confine_creator(LAMMPS *lmp, int argc, char **argv)
+{
+  return new FixHFRACConfine(lmp, argc, argv);
 }
 
 static Fix *relax_creator(LAMMPS *lmp, int argc, char **argv)
@@ -56,6 +62,11 @@ extern "C" void lammpsplugin_init(void *lmp, void *handle, void *regfunc)
   plugin.name = "hfrac/relax";
   plugin.info = "HFRAC quasi-static relaxation and one-beam-at-a-time breaking";
   plugin.creator.v2 = (lammpsplugin_factory2 *) &relax_creator;
+  (*register_plugin)(&plugin, lmp);
+
+  plugin.name = "hfrac/confine";
+  plugin.info = "HFRAC confinement by a far-field stress on the outer boundary";
+  plugin.creator.v2 = (lammpsplugin_factory2 *) &confine_creator;
   (*register_plugin)(&plugin, lmp);
 
   plugin.name = "hfrac/flow";
