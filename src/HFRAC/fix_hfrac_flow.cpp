@@ -89,7 +89,7 @@ FixHFRACFlow::FixHFRACFlow(LAMMPS *_lmp, int narg, char **arg) :
     have_vf(false), tot{0, 0, 0, 0}, tot_start{0, 0, 0, 0}, step_error(0.0), last_relres(0.0),
     last_iter(0), nsetup(0), changed_since_setup(0), setup_iter(0), nsolve(0), step_open(false),
     dt_setup(0.0), time_assemble(0.0), time_gather(0.0), ilower(0), iupper(-1), nmax_atom(0),
-    peratom(nullptr), coarse_rounds(0), nretry(0), nrefine(0), nshort(0), worst_short(0.0)
+    peratom(nullptr), refine_rounds(0), nretry(0), nrefine(0), nshort(0), worst_short(0.0)
 {
   lambda = 1.0;
   porosity = 0.1;
@@ -935,7 +935,7 @@ void FixHFRACFlow::solve()
   const double cluster_tol = 10.0 * tol;
   std::vector<double> r(nnodes);
   double c = 0.0, last_rnorm = INFINITY;
-  for (coarse_rounds = 0;; coarse_rounds++) {
+  for (refine_rounds = 0;; refine_rounds++) {
     exact_residual(T, src, r);
     c = coarse_correction(T, r);
     if (c > 0.0) exact_residual(T, src, r);
@@ -946,7 +946,7 @@ void FixHFRACFlow::solve()
     // lowers (measured: 1.5e-12 of the right-hand side on in.well, packing seed 9)
     if (c <= cluster_tol && (rnorm <= tol * bnorm || rnorm > 0.5 * last_rnorm)) break;
     last_rnorm = rnorm;
-    if (coarse_rounds == MAX_REFINE) {
+    if (refine_rounds == MAX_REFINE) {
       // Shortcut (documented): the refinement converges linearly where a correction of a
       // cluster's mean moves its neighbours (up to 0.8 per round measured); the solve then
       // stops here, counted and reported, rather than stopping the run
@@ -984,7 +984,7 @@ void FixHFRACFlow::solve()
     gather_pressures(y, diag);    // the correction, into p
     for (int n = 0; n < nnodes; n++) p[n] += p_old[n];
   }
-  nrefine += coarse_rounds;
+  nrefine += refine_rounds;
 
   // volumes
   for (auto &bd : bnds) {

@@ -117,7 +117,7 @@ class FixHFRACFlow : public Fix, public HFRACBreakObserver {
   double coarse_correction(const std::vector<double> &T, const std::vector<double> &r);
   void exact_residual(const std::vector<double> &T, const std::vector<double> &src,
                       std::vector<double> &r) const;
-  int coarse_rounds, nretry;    // refinements in the last solve; solves retried in all
+  int refine_rounds, nretry;    // refinements in the last solve; solves retried in all
   bigint nrefine;               // refinement solves in all
   bigint nshort;                // solves left above tol after MAX_REFINE refinements
   double worst_short;           // the largest relative residual they were left at

@@ -365,8 +365,8 @@ FixHFRACRelax::FixHFRACRelax(LAMMPS *_lmp, int narg, char **arg) :
     id_store(nullptr), have_prev(false), have_incr(false), natoms_prev(0), pending(false),
     end_tau(2.0), last_tau(0.0), step_lambda(1.0), nbroken(0), step_breaks(0), step_relax(0),
     step_iter(0), step_linear(0), step_factor(0), last_iter(0), last_residual(0.0), worst_tag(0),
-    nloose(0), loose_events(0), graph_built(false), stalled(false), ndamped(0), norm2(0.0),
-    unbalanced(false), nunbalanced(0)
+    nloose(0), graph_built(false), stalled(false), ndamped(0), norm2(0.0), unbalanced(false),
+    nunbalanced(0)
 {
   method = NEWTON;
   breakflag = 1;
@@ -1416,10 +1416,12 @@ void FixHFRACRelax::find_loose()
   bigint nl = 0;
   for (int i = 0; i < atom->nlocal; i++) nl += !anchored[atom->tag[i]];
   MPI_Allreduce(MPI_IN_PLACE, &nl, 1, MPI_LMP_BIGINT, MPI_SUM, world);
-  loose.assign(ntag + 1, 0);
-  for (tagint t = 1; t <= ntag; t++) loose[t] = !anchored[t];
+  std::vector<char> now(ntag + 1, 0);
+  for (tagint t = 1; t <= ntag; t++) now[t] = !anchored[t];
   // atoms that do not exist are marked loose too; harmless, they are never looked up
-  if (graph_built && nl != nloose) loose_changed();
+  const bool changed = graph_built && now != loose;
+  loose.swap(now);
+  if (changed) loose_changed();
   nloose = nl;
   graph_built = true;
 }
@@ -1475,7 +1477,6 @@ void FixHFRACRelax::graph_remove(tagint lo, tagint hi)
 // the mobile set changed: the Newton system is rebuilt over the new one
 void FixHFRACRelax::loose_changed()
 {
-  loose_events++;
   if (method == NEWTON) build_mobile_index();
 }
 

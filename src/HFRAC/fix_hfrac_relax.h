@@ -105,7 +105,7 @@ class FixHFRACRelax : public Fix {
   // where they are (see the .cpp). The graph is replicated by tag on every rank.
   std::vector<std::vector<tagint>> beam_adj;    // tag -> bonded tags
   std::vector<char> held_tag, loose;            // by tag: outside the group; in a loose piece
-  bigint nloose, loose_events;                  // loose discs now; pieces that came loose
+  bigint nloose;                                // discs in loose pieces now
   bool graph_built;
   void find_loose();
   void graph_remove(tagint lo, tagint hi);
