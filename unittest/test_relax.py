@@ -312,7 +312,7 @@ def test_confinement_gives_the_prescribed_stress(tmp, seed):
     assert sxi == pytest.approx(-1e-3, rel=0.05) and syi == pytest.approx(-2e-3, rel=0.05)
 
 
-def test_confine_bad_input(tmp):
+def test_confine_and_symmetry_bad_input(tmp):
     data = cantilever(tmp, 3)
     for line, message in [
         ("fix c all hfrac/confine pores x region r", "needs at least one of sxx, syy, sxy"),
@@ -322,6 +322,80 @@ def test_confine_bad_input(tmp):
         ("fix c all hfrac/confine sxx 1e400 pores x region r", "out of range"),
         ("fix c all hfrac/confine syy", "Illegal fix hfrac/confine syy command: missing argument"),
         ("fix c all hfrac/confine sxx 1 pores x region r bogus 2", "Unknown fix hfrac/confine keyword bogus"),
+        ("fix qs all hfrac/relax symmetry nogroup y", "symmetry group nogroup does not exist"),
+        ("fix qs all hfrac/relax symmetry all z", "symmetry direction must be x or y, not z"),
+        ("fix qs all hfrac/relax method fire symmetry all y", "symmetry requires method newton"),
+        ("fix qs all hfrac/relax symmetry all", "Illegal fix hfrac/relax symmetry command: missing argument"),
     ]:
         err = lammps_error(header(data) + "region r block INF INF INF INF INF INF\n" + line + "\nrun 0\n", tmp)
         assert message in err, (line, err)
+
+
+def mirror_case(tmp, half):
+    """A regular lattice of 8 x 9 discs with uniform beams, held on its left column, loaded on
+    its right column by fx = F and fy = G (y - y_axis) / y_max: symmetric about row 4. The half
+    model keeps rows 4..8, its axis beams (both ends on row 4) at half stiffness and its axis
+    discs at half load, and holds the axis discs' y and rotation (symmetry ... y)."""
+    from hfrac import triangular_lattice
+    nx, ny, m = 8, 9, 4
+    net = triangular_lattice(nx, ny, periodic=(False, False))
+    h = math.sqrt(3) / 2
+    row = np.round(net.xy[:, 1] / h).astype(int)
+    btypes = np.ones(len(net.bonds), dtype=int)
+    if half:
+        keep = row >= m
+        new = -np.ones(net.n, dtype=int)
+        new[keep] = np.arange(keep.sum())
+        b = net.bonds[keep[net.bonds[:, 0]] & keep[net.bonds[:, 1]]]
+        net = Network(net.xy[keep], net.radius[keep], new[b], net.box)
+        row = row[keep]
+        btypes = np.where((row[net.bonds[:, 0]] == m) & (row[net.bonds[:, 1]] == m), 2, 1)
+    net.box = (-2.0, nx + 2.0, -2.0, ny * h + 2.0)
+    write_data(tmp / "m.data", net, bond_types=btypes)
+    coeff = "bond_coeff 1 kn 1.0 0 ratio 0.2 Phi 0.5"
+    if half:
+        coeff += "\nbond_coeff 2 kn 0.5 0 ratio 0.2 Phi 0.5"
+    text = header(tmp / "m.data", bond_coeff=coeff)
+    ya = m * h
+    half_axis = f"*(1-0.5*(abs(y-{ya})<0.01))" if half else ""
+    text += f"""
+region left block INF 0.25 INF INF INF INF
+region right block {nx - 0.75} INF INF INF INF INF
+region axis block INF INF {ya - 0.01} {ya + 0.01} INF INF
+group held region left
+group right region right
+group mobile subtract all held
+group axis region axis
+group axisfree intersect axis mobile
+variable fx atom 1e-4{half_axis}
+variable fy atom 1e-4*(y-{ya})/{ya}
+fix load right addforce v_fx v_fy 0.0
+fix qs mobile hfrac/relax tol 1e-12 break no {'symmetry axisfree y' if half else ''}
+compute q all property/atom quatw quatk
+dump d all custom 1 m.dump id x y c_q[1] c_q[2]
+dump_modify d sort id format float %.17g
+run 0
+"""
+    return text
+
+
+def test_mirror_symmetry_matches_the_full_domain(tmp):
+    full = tmp / "full"
+    half = tmp / "half"
+    full.mkdir()
+    half.mkdir()
+    run_lmp(mirror_case(full, False), full)
+    run_lmp(mirror_case(half, True), half)
+    from conftest import read_dump_atoms
+    a = read_dump_atoms(full / "m.dump")
+    b = read_dump_atoms(half / "m.dump")
+    h = math.sqrt(3) / 2
+    top = a[a[:, 2] > 4 * h - 0.01]    # rows 4..8 of the full model, in id order as in the half
+    assert len(top) == len(b)
+    # the half model's discs at the full model's positions and rotations, to far below the
+    # displacements (about 1e-3 here: the relaxation tolerance 1e-12 sets the difference)
+    moved = np.abs(top[:, 1:3] - np.array(top[:, 1:3])).max()
+    assert np.abs(b[:, 1:3] - top[:, 1:3]).max() < 1e-9 * max(1.0, moved)
+    assert np.abs(b[:, 3:5] - top[:, 3:5]).max() < 1e-9
+    ref = a[a[:, 2] > 4 * h - 0.01]
+    assert np.abs(ref[:, 1:3] - b[:, 1:3]).max() < 1e-9

@@ -28,6 +28,7 @@
 #include "error.h"
 #include "fix_store_atom.h"
 #include "force.h"
+#include "group.h"
 #include "hfrac_beam_kernel.h"
 #include "hfrac_ldlt.h"
 #include "math_const.h"
@@ -366,7 +367,7 @@ FixHFRACRelax::FixHFRACRelax(LAMMPS *_lmp, int narg, char **arg) :
     end_tau(2.0), last_tau(0.0), step_lambda(1.0), nbroken(0), step_breaks(0), step_relax(0),
     step_iter(0), step_linear(0), step_factor(0), last_iter(0), last_residual(0.0), worst_tag(0),
     nloose(0), graph_built(false), stalled(false), ndamped(0), norm2(0.0), unbalanced(false),
-    nunbalanced(0)
+    nunbalanced(0), sym_groupbit(0), sym_dir(0)
 {
   method = NEWTON;
   breakflag = 1;
@@ -442,6 +443,21 @@ FixHFRACRelax::FixHFRACRelax(LAMMPS *_lmp, int narg, char **arg) :
         error->all(FLERR, iarg + 1,
                    "Unknown fix hfrac/relax unconverged value {}: use error or continue",
                    arg[iarg + 1]);
+    } else if (strcmp(arg[iarg], "symmetry") == 0) {
+      if (iarg + 3 > narg) utils::missing_cmd_args(FLERR, "fix hfrac/relax symmetry", error);
+      const int g = group->find(arg[iarg + 1]);
+      if (g < 0)
+        error->all(FLERR, iarg + 1, "Fix hfrac/relax symmetry group {} does not exist",
+                   arg[iarg + 1]);
+      sym_groupbit = group->bitmask[g];
+      if (strcmp(arg[iarg + 2], "x") == 0)
+        sym_dir = 0;
+      else if (strcmp(arg[iarg + 2], "y") == 0)
+        sym_dir = 1;
+      else
+        error->all(FLERR, iarg + 2, "Fix hfrac/relax symmetry direction must be x or y, not {}",
+                   arg[iarg + 2]);
+      iarg += 1;
     } else if (strcmp(arg[iarg], "log") == 0) {
       need("log");
       delete[] logname;
@@ -451,6 +467,8 @@ FixHFRACRelax::FixHFRACRelax(LAMMPS *_lmp, int narg, char **arg) :
     iarg += 2;
   }
   if (maxiter < 0) maxiter = (method == NEWTON) ? 100 : 1000000;
+  if (sym_groupbit && method != NEWTON)
+    error->all(FLERR, "Fix hfrac/relax symmetry requires method newton");
 
   scalar_flag = 1;
   vector_flag = 1;
@@ -848,7 +866,11 @@ double FixHFRACRelax::residual()
   double sums[2] = {0.0, 0.0}, tot[2];    // sum of squares, non-finite count
   for (int i = 0; i < atom->nlocal; i++)
     if (mobile(i)) {
-      const double fx = f[i][0], fy = f[i][1], tz = t[i][2] * tscale;
+      double fx = f[i][0], fy = f[i][1], tz = t[i][2] * tscale;
+      if (atom->mask[i] & sym_groupbit) {    // a mirror line holds the normal and the rotation
+        (sym_dir == 0 ? fx : fy) = 0.0;
+        tz = 0.0;
+      }
       const double r = std::max({std::fabs(fx), std::fabs(fy), std::fabs(tz)});
       sums[0] += fx * fx + fy * fy + tz * tz;
       if (!std::isfinite(r)) sums[1] += 1.0;
@@ -926,6 +948,13 @@ void FixHFRACRelax::assemble_local(std::vector<double> &elems)
     el[EL_TLO] = tag[i];
     el[EL_THI] = tag[j];
     el[EL_KIND] = kind;
+    // a disc on a mirror line: its normal coordinate and rotation are out of the system (their
+    // rows and columns zero, the diagonal shift keeps K regular, the right-hand side is zero)
+    const int end[2] = {i, j};
+    for (int A = 0; A < 2; A++)
+      if (atom->mask[end[A]] & sym_groupbit)
+        for (int q : {3 * A + sym_dir, 3 * A + 2})
+          for (int r = 0; r < 6; r++) el[EL_H + 6 * q + r] = el[EL_H + 6 * r + q] = 0.0;
     elems.insert(elems.end(), el, el + ELEM);
   };
 
@@ -1015,10 +1044,11 @@ int FixHFRACRelax::relax_newton()
     res_loc.clear();
     for (int i = 0; i < atom->nlocal; i++)    // atoms may have migrated: nlocal is not constant
       if (mobile(i)) {
+        const bool sym = atom->mask[i] & sym_groupbit;
         res_loc.push_back(mobile_index[atom->tag[i]]);
-        res_loc.push_back(atom->f[i][0]);
-        res_loc.push_back(atom->f[i][1]);
-        res_loc.push_back(atom->torque[i][2]);
+        res_loc.push_back(sym && sym_dir == 0 ? 0.0 : atom->f[i][0]);
+        res_loc.push_back(sym && sym_dir == 1 ? 0.0 : atom->f[i][1]);
+        res_loc.push_back(sym ? 0.0 : atom->torque[i][2]);
       }
     gather(res_loc, res_all);
     const double t0 = platform::walltime();

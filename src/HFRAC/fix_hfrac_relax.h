@@ -116,12 +116,13 @@ class FixHFRACRelax : public Fix {
   void rotate(int i, double dtheta);
   int relax_newton();
   int line_search(const std::vector<double> &du, double &resid, int nhalf, int &assemble);
-  bool stalled;             // the last relaxation found no step that lowers the residual
-  bigint ndamped;           // damped (Levenberg-Marquardt) Newton steps in this run
-  double norm2;             // sum of squares of the scaled residual, set by residual()
-  int unconverged_error;    // a relaxation above tol stops the run (else: warning, no breaks)
-  bool unbalanced;          // the last relaxation ended above tol
-  bigint nunbalanced;       // such relaxations in this run (unconverged continue)
+  bool stalled;                 // the last relaxation found no step that lowers the residual
+  bigint ndamped;               // damped (Levenberg-Marquardt) Newton steps in this run
+  double norm2;                 // sum of squares of the scaled residual, set by residual()
+  int unconverged_error;        // a relaxation above tol stops the run (else: warning, no breaks)
+  bool unbalanced;              // the last relaxation ended above tol
+  bigint nunbalanced;           // such relaxations in this run (unconverged continue)
+  int sym_groupbit, sym_dir;    // symmetry: discs on a mirror line with normal x (0) or y (1)
   int relax_fire();
   int relax_cg();
   void build_mobile_index();
