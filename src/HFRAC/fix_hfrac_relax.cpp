@@ -810,7 +810,7 @@ int FixHFRACRelax::relax()
    forces as Min::energy_force() computes them, without the minimizer fixes
 ------------------------------------------------------------------------- */
 
-double FixHFRACRelax::energy_force(int vflag, bool final)
+void FixHFRACRelax::energy_force(int vflag, bool final)
 {
   const double t0 = platform::walltime();
   if (reneighbor_next || neighbor->check_distance()) {
@@ -846,11 +846,8 @@ double FixHFRACRelax::energy_force(int vflag, bool final)
     if (ifix->setmask() & POST_FORCE) ifix->post_force(vflag);
   }
 
-  double e = force->bond->energy + (force->pair ? force->pair->eng_vdwl : 0.0), etot;
-  MPI_Allreduce(&e, &etot, 1, MPI_DOUBLE, MPI_SUM, world);
   timing[T_FORCE] += platform::walltime() - t0;
   ntiming[T_FORCE]++;
-  return etot;
 }
 
 double FixHFRACRelax::residual()

@@ -48,9 +48,9 @@ class FixHFRACRelax : public Fix {
   int relax_and_break(int vflag, bool relaxed = false);
   // relax to the tolerance; returns the iterations used
   int relax();
-  // forces, torques and total potential energy of the present state
-  // (final: the evaluation left for output, see the .cpp)
-  double energy_force(int vflag, bool final = false);
+  // forces and torques of the present state (final: the evaluation left for output, see the
+  // .cpp); the energies are left in the styles for LAMMPS's output, not reduced here
+  void energy_force(int vflag, bool final = false);
 
  protected:
   enum { NEWTON, FIRE, CG };
