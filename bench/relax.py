@@ -72,8 +72,13 @@ def error(args):
                              "rewind": "yes"})
     ref = peak(ref_dir)
     ref["wall_time_s"] = wall
-    cases = [("tol", t, {"tol": t, "de": 2e-5}) for t in (1e-2, 1e-3, 1e-4, 1e-6, 1e-8)]
-    cases += [("load step", d, {"tol": 1e-6, "de": d}) for d in (1e-4, 5e-5, 2e-5, 1e-5)]
+    # Each knob's own error. The tolerance rows use rewind (load step 1e-4), so that the load
+    # step's sampling of the peak (about one step) does not hide the tolerance's effect. The
+    # fixed load steps are not multiples of each other: steps that are (1e-4, 5e-5, 2e-5)
+    # all sample the same strains and so show the same error.
+    cases = [("tol (rewind, load step 1e-4)", t, {"tol": t, "de": 1e-4, "rewind": "yes"})
+             for t in (1e-2, 1e-3, 1e-4, 1e-6, 1e-8)]
+    cases += [("load step", d, {"tol": 1e-6, "de": d}) for d in (1.1e-4, 7e-5, 3.7e-5, 2e-5, 1.3e-5)]
     cases += [("load step, rewind", d, {"tol": 1e-6, "de": d, "rewind": "yes"})
               for d in (2e-4, 1e-4, 5e-5, 2e-5)]
     small = sample("tension_20x40", 20, 40, seed=2)
@@ -87,7 +92,10 @@ def error(args):
         rows.append(row(kind, value, "50x100", w, peak(d), ref))
     for m in ("newton", "fire", "cg"):
         d = os.path.join(OUT, "error", f"method_{m}")
-        w = lmp_run(d, {"data": small, "tol": 1e-4, "de": 2e-5, "method": m})
+        # the force-only methods need far more iterations than Newton's 100 (before fix
+        # hfrac/relax refused to break from unconverged states, these rows stopped there)
+        w = lmp_run(d, {"data": small, "tol": 1e-4, "de": 2e-5, "method": m,
+                        "maxiter": 100 if m == "newton" else 1000000})
         rows.append(row("method (tol 1e-4)", m, "20x40", w, peak(d), sref))
     table = ["| knob | value | sample | wall time (s) | peak stress error | strain-at-peak error | "
              "broken-at-peak difference | broken-at-50%-drop difference |", "|---|---|---|---|---|---|---|---|"]
@@ -114,7 +122,8 @@ def plot_error(rows):
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     fig, ax = plt.subplots(figsize=(6, 4))
-    for kind, mk in (("tol", "o-"), ("load step", "s-"), ("load step, rewind", "^-")):
+    for kind, mk in (("tol (rewind, load step 1e-4)", "o-"), ("load step", "s-"),
+                     ("load step, rewind", "^-")):
         r = [x for x in rows if x["knob"] == kind]
         ax.loglog([x["wall_time_s"] for x in r], [max(x["peak_stress_error"], 1e-12) for x in r], mk,
                   label=kind)
