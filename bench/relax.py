@@ -204,7 +204,8 @@ def scaling(args):
         if name != "1e5" or args.mincg1e5:
             if name != "1e5":
                 r["fire_np1"] = per_step(base + "_fa", base + "_fb", data,
-                                         {"tol": tol, "de": de, "method": "fire"})
+                                         {"tol": tol, "de": de, "method": "fire",
+                                          "maxiter": 1000000})
             # LAMMPS minimize cg on positions only, to a 2-norm force below tol * f_ref
             d = base + "_mincg"
             os.makedirs(d, exist_ok=True)
