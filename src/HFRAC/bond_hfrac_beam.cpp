@@ -10,8 +10,10 @@
 #include "comm.h"
 #include "domain.h"
 #include "error.h"
+#include "fix.h"
 #include "force.h"
 #include "hfrac_beam_kernel.h"
+#include "hfrac_break_observer.h"
 #include "hfrac_reference.h"
 #include "memory.h"
 #include "modify.h"
@@ -215,6 +217,52 @@ void BondHFRACBeam::compute(int eflag, int vflag)
       ev_tally_xyz(lo, hi, nlocal, newton_bond, res.energy, -res.f_j[0], -res.f_j[1], 0.0,
                    x[lo][0] - x[hi][0], x[lo][1] - x[hi][1], 0.0);
   }
+}
+
+/* ----------------------------------------------------------------------
+   Remove the beam tlo-thi on every rank that holds it (its bond and the pair's 1-2 special
+   entry, so that the two discs now feel pair_style hfrac/contact), then tell every fix that
+   listens (HFRAC_NS::BreakObserver). The neighbor lists must be rebuilt before the next force
+   evaluation. As BondBPM::process_broken does for the BPM package.
+------------------------------------------------------------------------- */
+
+void BondHFRACBeam::remove_beam(tagint tlo, tagint thi)
+{
+  const tagint pair[2][2] = {{tlo, thi}, {thi, tlo}};
+  int found = 0;
+  for (auto &pr : pair) {
+    const int i = atom->map(pr[0]);
+    if (i < 0 || i >= atom->nlocal) continue;
+    // the bond itself (stored on one atom with newton_bond on, on both with it off)
+    int *nb = &atom->num_bond[i];
+    for (int m = 0; m < *nb; m++)
+      if (atom->bond_atom[i][m] == pr[1]) {
+        atom->bond_atom[i][m] = atom->bond_atom[i][*nb - 1];
+        atom->bond_type[i][m] = atom->bond_type[i][*nb - 1];
+        (*nb)--;
+        found = 1;
+        break;
+      }
+    // the 1-2 special list, so that the two discs now feel the contact force
+    int *ns = atom->nspecial[i];
+    tagint *sp = atom->special[i];
+    for (int m = 0; m < ns[0]; m++)
+      if (sp[m] == pr[1]) {
+        for (int k = m; k < ns[2] - 1; k++) sp[k] = sp[k + 1];
+        ns[0]--;
+        ns[1]--;
+        ns[2]--;
+        break;
+      }
+  }
+  int fall;
+  MPI_Allreduce(&found, &fall, 1, MPI_INT, MPI_MAX, world);
+  if (!fall)
+    error->all(FLERR, Error::NOLASTLINE, "Bond hfrac/beam could not find bond {}-{} to remove", tlo,
+               thi);
+  atom->nbonds--;
+  for (auto &ifix : modify->get_fix_list())
+    if (auto *obs = dynamic_cast<BreakObserver *>(ifix)) obs->beam_removed(tlo, thi);
 }
 
 /* ---------------------------------------------------------------------- */

@@ -52,6 +52,8 @@ class BondHFRACBeam : public Bond {
   double overload(const HFRAC_NS::BeamInput &in, const HFRAC_NS::BeamResult &res) const;
   double mean_kn() const;
   double mean_epsc() const;
+  // remove beam lo-hi (tags) everywhere and tell the listeners (hfrac_break_observer.h)
+  void remove_beam(tagint lo, tagint hi);
 
  protected:
   double *kn_mean, *kn_sd, *ratio, *epsc_mean, *epsc_sd, *phic_mean, *phic_sd, *Phi;

@@ -741,7 +741,7 @@ void FixHFRACFlow::update_broken_from_bonds()
   }
 }
 
-void FixHFRACFlow::bond_broken(tagint lo, tagint hi)
+void FixHFRACFlow::beam_removed(tagint lo, tagint hi)
 {
   if (!built) return;
   // throats are sorted by (ti, tj)

@@ -15,7 +15,7 @@ FixStyle(hfrac/flow,FixHFRACFlow);
 #define LMP_FIX_HFRAC_FLOW_H
 
 #include "fix.h"
-#include "fix_hfrac_relax.h"
+#include "hfrac_break_observer.h"
 
 #include <array>
 #include <memory>
@@ -27,7 +27,7 @@ namespace HFRAC_NS {
   class LinearSolver;
 }
 
-class FixHFRACFlow : public Fix, public HFRACBreakObserver {
+class FixHFRACFlow : public Fix, public HFRAC_NS::BreakObserver {
  public:
   FixHFRACFlow(class LAMMPS *, int, char **);
   ~FixHFRACFlow() override;
@@ -40,7 +40,7 @@ class FixHFRACFlow : public Fix, public HFRACBreakObserver {
   void write_restart(FILE *) override;
   void restart(char *) override;
   double memory_usage() override;
-  void bond_broken(tagint lo, tagint hi) override;
+  void beam_removed(tagint lo, tagint hi) override;
   void post_run() override;
 
  protected:

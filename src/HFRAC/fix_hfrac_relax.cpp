@@ -1579,56 +1579,17 @@ bool FixHFRACRelax::break_worst()
     ntiming[T_UPDATE]++;
   }
 
-  remove_bond(tlo, thi);
+  beam->remove_beam(tlo, thi);    // and tells the listeners (fix hfrac/flow)
+  reneighbor_next = true;
   graph_remove(tlo, thi);
   nbroken++;
   step_breaks++;
-  for (auto &ifix : modify->get_fix_list())
-    if (auto *obs = dynamic_cast<HFRACBreakObserver *>(ifix)) obs->bond_broken(tlo, thi);
   if (logfp) {
     fmt::print(logfp, "{} {} {} {:.10g} {:.8g} {:.8g} {:.8g} {:.8g} {}\n", update->ntimestep, tlo,
                thi, tall, iall[0], iall[1], iall[2], iall[3], nbroken);
     fflush(logfp);
   }
   return true;
-}
-
-void FixHFRACRelax::remove_bond(tagint tlo, tagint thi)
-{
-  const tagint pair[2][2] = {{tlo, thi}, {thi, tlo}};
-  int found = 0;
-  for (auto &pr : pair) {
-    const int i = atom->map(pr[0]);
-    if (i < 0 || i >= atom->nlocal) continue;
-    // the bond itself (stored on one atom with newton_bond on, on both with it off)
-    int *nb = &atom->num_bond[i];
-    for (int m = 0; m < *nb; m++)
-      if (atom->bond_atom[i][m] == pr[1]) {
-        atom->bond_atom[i][m] = atom->bond_atom[i][*nb - 1];
-        atom->bond_type[i][m] = atom->bond_type[i][*nb - 1];
-        (*nb)--;
-        found = 1;
-        break;
-      }
-    // the 1-2 special list, so that the two discs now feel the contact force
-    int *ns = atom->nspecial[i];
-    tagint *sp = atom->special[i];
-    for (int m = 0; m < ns[0]; m++)
-      if (sp[m] == pr[1]) {
-        for (int k = m; k < ns[2] - 1; k++) sp[k] = sp[k + 1];
-        ns[0]--;
-        ns[1]--;
-        ns[2]--;
-        break;
-      }
-  }
-  int fall;
-  MPI_Allreduce(&found, &fall, 1, MPI_INT, MPI_MAX, world);
-  if (!fall)
-    error->all(FLERR, Error::NOLASTLINE, "Fix hfrac/relax could not find bond {}-{} to remove", tlo,
-               thi);
-  atom->nbonds--;
-  reneighbor_next = true;
 }
 
 /* ---------------------------------------------------------------------- */

@@ -19,14 +19,6 @@ FixStyle(hfrac/relax,FixHFRACRelax);
 
 namespace LAMMPS_NS {
 
-// A fix that must hear of every beam fix hfrac/relax removes derives from this as well:
-// bond_broken() is called on every rank, in break order, right after the removal.
-class HFRACBreakObserver {
- public:
-  virtual ~HFRACBreakObserver() noexcept(false) = default;
-  virtual void bond_broken(tagint lo, tagint hi) = 0;
-};
-
 class FixHFRACRelax : public Fix {
  public:
   FixHFRACRelax(class LAMMPS *, int, char **);
@@ -127,7 +119,6 @@ class FixHFRACRelax : public Fix {
   int relax_cg();
   void build_mobile_index();
   bool break_worst();
-  void remove_bond(tagint lo, tagint hi);
   void assemble_local(std::vector<double> &elems);
 };
 
