@@ -14,13 +14,14 @@ import json
 import os
 import subprocess
 import sys
-import time
 
 import numpy as np
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 TOP = os.path.dirname(HERE)
 sys.path.insert(0, os.path.join(TOP, "python"))
+from hfrac.run import lmp  # noqa: E402
+
 INPUT = os.path.join(TOP, "examples", "uniaxial", "in.uniaxial")
 OUT = os.path.join(HERE, "out")            # the runs (ignored by git)
 RESULTS = os.path.join(HERE, "results")    # the tables and figures (kept)
@@ -37,14 +38,13 @@ def lmp_run(workdir, variables, np_=1):
     os.makedirs(workdir, exist_ok=True)
     if complete(os.path.join(workdir, "log.lammps")):
         return float("nan")
-    cmd = ["lmp", "-in", INPUT, "-log", os.path.join(workdir, "log.lammps"), "-screen", "none"]
+    args = ["-in", INPUT, "-log", os.path.join(workdir, "log.lammps"), "-screen", "none"]
     for k, v in {"potdir": os.path.join(TOP, "potentials"), "out": workdir, **variables}.items():
-        cmd += ["-var", k, str(v)]
-    if np_ > 1:
-        cmd = ["mpirun", "-np", str(np_), "--oversubscribe"] + cmd
-    t = time.perf_counter()
-    subprocess.run(cmd, check=True)
-    return time.perf_counter() - t
+        args += ["-var", k, str(v)]
+    p, wall = lmp(args, workdir, np_)
+    if p.returncode != 0:
+        raise RuntimeError(f"lmp failed in {workdir}:\n{p.stdout[-2000:]}{p.stderr[-1000:]}")
+    return wall
 
 
 def peak(workdir):

@@ -1,7 +1,6 @@
 """Shared helpers for the HFRAC pytest suite. Run through ./hfrac test, which sets the
 environment (plugin path, lammps module, Open MPI as root)."""
 import os
-import subprocess
 import sys
 
 import numpy as np
@@ -11,6 +10,8 @@ TOP = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, os.path.join(TOP, "python"))
 
 from lammps import lammps  # noqa: E402
+
+from hfrac import run  # noqa: E402
 
 BOND_COEFF = "bond_coeff * kn 1.0 0.1 ratio 0.2 epsc 0.003 0.0003 phic 0.005 0.0005 Phi 0.5 seed 4242"
 
@@ -51,21 +52,13 @@ def run_lmp(text, tmp_path, np_=1, name="in.test", check=True):
     """Run the lmp binary (under mpirun when np_ > 1) on an input text; returns the process."""
     inp = tmp_path / name
     inp.write_text(text)
-    cmd = ["lmp", "-in", str(inp), "-log", "none", "-nocite"]
-    if np_ > 1:
-        cmd = ["mpirun", "-np", str(np_), "--oversubscribe"] + cmd
-    p = subprocess.run(cmd, cwd=tmp_path, capture_output=True, text=True, timeout=600, env=clean_env())
+    p, _ = run.lmp(["-in", str(inp), "-log", "none", "-nocite"], tmp_path, np_, timeout=600)
     if check and p.returncode != 0:
         raise AssertionError(f"lmp failed ({p.returncode}):\n{p.stdout[-3000:]}\n{p.stderr[-3000:]}")
     return p
 
 
-def clean_env():
-    """The environment without the variables of this process's own MPI singleton (set once the
-    lammps module has started MPI), which would break a child mpirun."""
-    keep = ("OMPI_ALLOW_RUN_AS_ROOT", "OMPI_ALLOW_RUN_AS_ROOT_CONFIRM", "OMPI_MCA_rmaps_base_oversubscribe")
-    return {k: v for k, v in os.environ.items()
-            if k in keep or not k.startswith(("OMPI_", "PMIX_", "PRTE_", "OPAL_"))}
+clean_env = run.clean_env
 
 
 def lammps_error(text, tmp_path):

@@ -11,9 +11,7 @@ import argparse
 import json
 import math
 import os
-import subprocess
 import sys
-import time
 
 import numpy as np
 
@@ -23,6 +21,7 @@ sys.path.insert(0, os.path.join(TOP, "python"))
 
 from hfrac import triangular_lattice, write_data  # noqa: E402
 from hfrac.packing import pack, write_triangles  # noqa: E402
+from hfrac.run import lmp  # noqa: E402
 
 BOND_COEFF = ("bond_coeff * kn 1.0 0.1 ratio 0.2 epsc 0.003 0.0003 phic 0.005 0.0005 Phi 0.5 "
               "seed 4242")
@@ -50,19 +49,13 @@ def run(workdir, text, np_=1, timeout=None):
     os.makedirs(workdir, exist_ok=True)
     with open(os.path.join(workdir, "in.flow"), "w") as f:
         f.write(text)
-    cmd = ["lmp", "-in", "in.flow", "-log", "log.lammps", "-screen", "none", "-nocite"]
-    if np_ > 1:
-        cmd = ["mpirun", "-np", str(np_), "--oversubscribe"] + cmd
-    env = {k: v for k, v in os.environ.items()
-           if k.startswith("OMPI_ALLOW") or k == "OMPI_MCA_rmaps_base_oversubscribe"
-           or not k.startswith(("OMPI_", "PMIX_", "PRTE_", "OPAL_"))}
-    t = time.perf_counter()
-    p = subprocess.run(cmd, cwd=workdir, capture_output=True, text=True, env=env, timeout=timeout)
+    p, wall = lmp(["-in", "in.flow", "-log", "log.lammps", "-screen", "none", "-nocite"], workdir,
+                  np_, timeout)
     if p.returncode != 0:
         log = open(os.path.join(workdir, "log.lammps")).read() if os.path.exists(
             os.path.join(workdir, "log.lammps")) else ""
         raise RuntimeError(f"lmp failed in {workdir}:\n{log[-2000:]}\n{p.stdout[-1000:]}{p.stderr[-1000:]}")
-    return time.perf_counter() - t
+    return wall
 
 
 def pores(path):
