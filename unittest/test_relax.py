@@ -393,9 +393,9 @@ def test_mirror_symmetry_matches_the_full_domain(tmp):
     top = a[a[:, 2] > 4 * h - 0.01]    # rows 4..8 of the full model, in id order as in the half
     assert len(top) == len(b)
     # the half model's discs at the full model's positions and rotations, to far below the
-    # displacements (about 1e-3 here: the relaxation tolerance 1e-12 sets the difference)
-    moved = np.abs(top[:, 1:3] - np.array(top[:, 1:3])).max()
-    assert np.abs(b[:, 1:3] - top[:, 1:3]).max() < 1e-9 * max(1.0, moved)
+    # displacements (up to 3.7e-4 here; without the keyword the half model is off by 2.8e-3)
+    from hfrac import triangular_lattice
+    lattice = triangular_lattice(8, 9, periodic=(False, False)).xy
+    assert np.abs(a[:, 1:3] - lattice).max() > 1e-4    # the load did move the discs
+    assert np.abs(b[:, 1:3] - top[:, 1:3]).max() < 1e-9
     assert np.abs(b[:, 3:5] - top[:, 3:5]).max() < 1e-9
-    ref = a[a[:, 2] > 4 * h - 0.01]
-    assert np.abs(ref[:, 1:3] - b[:, 1:3]).max() < 1e-9

@@ -76,10 +76,10 @@ static constexpr int NOFLOW = -1;
 static constexpr int FIXED = -2;    // FIXED - k: fixed-pressure boundary k
 static constexpr double LEN_FLOOR = 0.05;
 static constexpr int NVECTOR = 13;
-static constexpr int VERIFY_MAX = 4000;
-// refinements of one pressure solve, at most (measured: up to 20, each reducing the residual
-// by 3.6x, when a crack joins the well in in.well on packing seed 9)
-static constexpr int MAX_REFINE = 50;    // largest system the verify keyword solves densely
+static constexpr int VERIFY_MAX = 4000;    // largest system the verify keyword solves densely
+// refinements of one pressure solve, at most (measured: at most 9 on the isolated case of
+// examples/flow at contrast 1e14; 0-18 in a whole in.well run on packing seeds 1-10)
+static constexpr int MAX_REFINE = 50;
 
 /* ---------------------------------------------------------------------- */
 
@@ -943,13 +943,13 @@ void FixHFRACFlow::solve()
     for (int n = 0; n < nnodes; n++) rnorm += r[n] * r[n] / diag[n];
     rnorm = std::sqrt(rnorm);
     // converged; or at the rounding floor of the exact residual, which a refinement no longer
-    // lowers (measured: 1.5e-12 of the right-hand side on in.well, packing seed 9)
+    // lowers (about 1e-12 of the right-hand side)
     if (c <= cluster_tol && (rnorm <= tol * bnorm || rnorm > 0.5 * last_rnorm)) break;
     last_rnorm = rnorm;
     if (refine_rounds == MAX_REFINE) {
-      // Shortcut (documented): the refinement converges linearly where a correction of a
-      // cluster's mean moves its neighbours (up to 0.8 per round measured); the solve then
-      // stops here, counted and reported, rather than stopping the run
+      // Shortcut (documented): should the refinement converge too slowly, the solve stops
+      // here, counted and reported, rather than stopping the run (not seen in the cases of
+      // examples/flow nor in in.well on packing seeds 1-10)
       nshort++;
       worst_short = std::max(worst_short, rnorm / std::max(bnorm, 1e-300));
       if (nshort == 1 && comm->me == 0)
@@ -1067,8 +1067,8 @@ void FixHFRACFlow::exact_residual(const std::vector<double> &T, const std::vecto
    alternates it with Krylov solves for the correction of the exact residual until both the
    residual and the cluster corrections are at the tolerance: iterative refinement, whose
    residual each Krylov solve reduces by tol, so that the error it leaves in the cluster
-   means shrinks with it (measured: every pore within 1.3e-11 of a cancellation-free
-   elimination at C up to 1e14, in at most 11 refinements). Returns the largest correction
+   means shrinks with it (measured: every pore within 1.1e-11 of a cancellation-free
+   elimination at C up to 1e14, in at most 9 refinements). Returns the largest correction
    relative to the largest pressure (0: none applied). Every rank computes the same (p is
    replicated).
 ------------------------------------------------------------------------- */
@@ -1098,9 +1098,11 @@ double FixHFRACFlow::coarse_correction(const std::vector<double> &T, const std::
 
   // The coarse vectors: each cluster's indicator, extended into its neighbourhood by SWEEPS
   // Jacobi sweeps of the homogeneous equation (smoothed aggregation): a cluster's mean moves its
-  // neighbours with it, and without the extension that tail is left to the Krylov solve,
-  // whose refinements then converge linearly (measured on in.well, packing seed 9: 0.4-0.6 a
-  // round). z[n]: the (cluster, value) pairs of node n; 1 on the cluster's own nodes.
+  // neighbours with it, and the extension takes that tail out of the Krylov solve's hands.
+  // Measured against no extension: 34 instead of 40 refinements on the isolated case of
+  // examples/flow (at most 9 instead of 11 per solve), 18 instead of 24 in in.well on packing
+  // seed 9 (unconverged continue), the same pressures to 1e-11.
+  // z[n]: the (cluster, value) pairs of node n; 1 on the cluster's own nodes.
   static constexpr int SWEEPS = 2;
   const double dt = update->dt;
   std::vector<std::vector<std::pair<int, double>>> z(nnodes);

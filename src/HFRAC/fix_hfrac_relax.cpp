@@ -272,7 +272,7 @@ struct FixHFRACRelax::Solver {
 
   /* Levenberg-Marquardt: (K + mu diag(K)) du = rhs by a factorisation of its own, for when the
      Newton step found no decrease (an indefinite tangent: beams bent or compressed past their
-     stability, contacts' left-out geometric term). False unless the damped matrix is positive
+     stability, contacts pressed hard). False unless the damped matrix is positive
      definite. The factor then is not K's: the next assembly factorises anew. */
   bool solve_damped(const Eigen::VectorXd &rhs, Eigen::VectorXd &du, double mu, double floor)
   {
