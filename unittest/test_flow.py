@@ -39,6 +39,44 @@ def test_mass_balance_while_fracturing(tmp):
     assert r["max_step_error"] < 1e-8, r
 
 
+def test_coupling_closes_the_balance_with_the_geometry(tmp):
+    # The balance with the fracture volume of the relaxed positions (not the volume the solve
+    # accounted for) is the coupling error. Iterated to couple tol 1e-6 on pressures and
+    # apertures, the fracture volume is off by about tol of itself, and the fracture volume
+    # change is at most the step's largest term: below 1e-5. Staggered (couple no), the volume a
+    # relaxation opens is missing from the step's balance: of the order of the step's terms
+    # (measured 0.37 on this packing).
+    r = verify.balance(str(tmp), name="coupled")
+    assert r["broken"] >= 10, r
+    assert r["max_step_error"] < 1e-8, r
+    assert r["max_geo_error"] < 1e-5, r
+    assert r["couple_solves"] > 0
+    s = verify.balance(str(tmp), name="staggered", couple="no")
+    assert s["couple_solves"] == 0
+    assert s["max_geo_error"] > 1e-2, s
+
+
+@pytest.mark.parametrize("seed", [1, 2])
+def test_coupling_converges_where_the_staggered_scheme_fails(tmp, seed):
+    # in.well on packings 1 and 2: staggered, the wellbore pressure oscillates with a growing
+    # amplitude and a relaxation under the resulting forces fails (step 29 and 24); iterated,
+    # every step converges, in a few coupling solves per sequence (Newton steps: measured at
+    # most 4 on both; the plain fixed point diverges, the secant compliance alone needs 9-13)
+    r = verify.balance(str(tmp), seed=seed, name=f"coupled{seed}")
+    assert r["couple_most"] <= 10, r["couple_most"]
+    assert r["max_geo_error"] < 1e-5, r
+    # no alternation from step to step: a break drops the wellbore pressure for a step (two
+    # sign changes of its increment in a row), the staggered oscillation changes it every step
+    flip = np.diff(np.sign(np.diff(np.array(r["p_well"])))) != 0
+    run = longest = 0
+    for f in flip:
+        run = run + 1 if f else 0
+        longest = max(longest, run)
+    assert longest <= 2, r["p_well"]
+    with pytest.raises(RuntimeError, match="relaxation at step"):
+        verify.balance(str(tmp), seed=seed, name=f"staggered{seed}", couple="no")
+
+
 def test_contrast_and_time_step_extremes(tmp):
     r = verify.contrast(str(tmp))
     assert len(r["cases"]) == 8 * 7
@@ -143,6 +181,11 @@ def test_pores_from_bonds_match_file(tmp):
     ("fix f all hfrac/flow source 1e200 5 1\nrun 0", "source 1e+200 5 lies outside the simulation box"),
     ("fix f all hfrac/flow pores ''", "Fix hfrac/flow pores needs a file name"),
     ("fix f all hfrac/flow p0 1e400", "out of range"),
+    ("fix f all hfrac/flow couple 0 5", "couple must be > 0"),
+    ("fix f all hfrac/flow couple 1 5", "couple tol must be < 1"),
+    ("fix f all hfrac/flow couple 1e-6 0", "couple maxiter must be >= 1"),
+    ("fix f all hfrac/flow couple 1e-6", "Illegal fix hfrac/flow couple command: missing argument"),
+    ("fix f all hfrac/flow newton maybe", "Expected boolean parameter instead of 'maybe'"),
     ("fix f all hfrac/flow source 5 5 1\nfix g all hfrac/flow source 5 5 1\nrun 0",
      "Fix hfrac/flow f and g both apply pressure forces; use force no on one"),
 ])

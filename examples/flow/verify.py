@@ -11,6 +11,7 @@ import argparse
 import json
 import math
 import os
+import re
 import sys
 
 import numpy as np
@@ -175,8 +176,8 @@ region left block INF 0.4 INF INF INF INF
 region right block {xmax - 0.4} INF INF INF INF INF
 fix flow all hfrac/flow lambda 1e-12 kmatrix 1e-12 porosity 0.1 aperture {b} tol {tol} &
     boundary left pressure 1.0 boundary right pressure 0.0 pores {data}.triangles
-variable qin equal f_flow[15]
-variable qout equal -f_flow[17]
+variable qin equal f_flow[17]
+variable qout equal -f_flow[19]
 fix out all print 1 "${{qin}} ${{qout}}" file flow.txt screen no
 run 1
 """
@@ -188,17 +189,25 @@ run 1
             "error": abs(qout - exact) / exact, "in_out": abs(qin - qout) / exact}
 
 
-def balance(out, steps=30, np_=1, seed=3, name="balance", tol=1e-12, dt=1.0, timeout=None):
+def balance(out, steps=30, np_=1, seed=3, name="balance", tol=1e-12, dt=1.0, timeout=None,
+            couple="1e-6 50"):
     """The fracturing wellbore of in.well (fracture storage on): injected - outflow = matrix +
-    fracture storage in every step, relative to the largest term of the step."""
+    fracture storage in every step, relative to the largest term of the step: with the volume
+    the solve accounts for (max_step_error, the linear residual) and with the fracture volume
+    of the discs' positions at the end of the step (max_geo_error, the coupling error)."""
     wd = os.path.join(out, name)
     net, data = packing(wd, 30.0, 30.0, seed, holes=[("circle", 15.0, 15.0, 2.0)])
     text = f"variable data index {data}\nvariable steps index {int(round(steps))}\n" \
-        f"variable tol index {tol}\nvariable dt index {dt}\n" + open(os.path.join(HERE, "in.well")).read()
+        f"variable tol index {tol}\nvariable dt index {dt}\nvariable couple index \"{couple}\"\n" + \
+        open(os.path.join(HERE, "in.well")).read()
     wall = run(wd, text, np_, timeout)
     rows = printed(os.path.join(wd, "balance.txt"))[1:]    # row 0: the setup of the run
     breaks = open(os.path.join(wd, "breaks.txt")).read().splitlines()[1:]
+    log = open(os.path.join(wd, "log.lammps")).read()
+    most = [int(v) for v in re.findall(r"at most (\d+) in one sequence", log)]
     return {"wall_s": wall, "max_step_error": float(rows[:, 1].max()), "broken": int(rows[-1, 2]),
+            "max_geo_error": float(rows[:, 6].max()), "couple_solves": int(rows[:, 7].sum()),
+            "couple_most": max(most) if most else 0,
             "p_well_max": float(rows[:, 0].max()), "p_well": rows[:, 0].tolist(),
             "breaks": [" ".join(l.split()[:3]) for l in breaks]}
 

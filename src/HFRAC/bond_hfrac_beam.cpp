@@ -13,7 +13,7 @@
 #include "fix.h"
 #include "force.h"
 #include "hfrac_beam_kernel.h"
-#include "hfrac_break_observer.h"
+#include "hfrac_listener.h"
 #include "hfrac_reference.h"
 #include "memory.h"
 #include "modify.h"
@@ -222,7 +222,7 @@ void BondHFRACBeam::compute(int eflag, int vflag)
 /* ----------------------------------------------------------------------
    Remove the beam tlo-thi on every rank that holds it (its bond and the pair's 1-2 special
    entry, so that the two discs now feel pair_style hfrac/contact), then tell every fix that
-   listens (HFRAC_NS::BreakObserver). The neighbor lists must be rebuilt before the next force
+   listens (HFRAC_NS::RelaxListener). The neighbor lists must be rebuilt before the next force
    evaluation. As BondBPM::process_broken does for the BPM package.
 ------------------------------------------------------------------------- */
 
@@ -261,8 +261,10 @@ void BondHFRACBeam::remove_beam(tagint tlo, tagint thi)
     error->all(FLERR, Error::NOLASTLINE, "Bond hfrac/beam could not find bond {}-{} to remove", tlo,
                thi);
   atom->nbonds--;
-  for (auto &ifix : modify->get_fix_list())
-    if (auto *obs = dynamic_cast<BreakObserver *>(ifix)) obs->beam_removed(tlo, thi);
+  // a copy: get_fix_list() rebuilds the list it returns, and a listener may call it
+  const std::vector<Fix *> fixes = modify->get_fix_list();
+  for (auto *ifix : fixes)
+    if (auto *obs = dynamic_cast<RelaxListener *>(ifix)) obs->beam_removed(tlo, thi);
 }
 
 /* ---------------------------------------------------------------------- */

@@ -52,7 +52,7 @@ class BondHFRACBeam : public Bond {
   double overload(const HFRAC_NS::BeamInput &in, const HFRAC_NS::BeamResult &res) const;
   double mean_kn() const;
   double mean_epsc() const;
-  // remove beam lo-hi (tags) everywhere and tell the listeners (hfrac_break_observer.h)
+  // remove beam lo-hi (tags) everywhere and tell the listeners (hfrac_listener.h)
   void remove_beam(tagint lo, tagint hi);
 
  protected:

@@ -75,11 +75,14 @@ LinearSolver *HFRAC_NS::make_linear_solver(MPI_Comm, int, int, int, double, int)
 static constexpr int NOFLOW = -1;
 static constexpr int FIXED = -2;    // FIXED - k: fixed-pressure boundary k
 static constexpr double LEN_FLOOR = 0.05;
-static constexpr int NVECTOR = 13;
+static constexpr int NVECTOR = 15;
 static constexpr int VERIFY_MAX = 4000;    // largest system the verify keyword solves densely
 // refinements of one pressure solve, at most (measured: at most 9 on the isolated case of
 // examples/flow at contrast 1e14; 0-18 in a whole in.well run on packing seeds 1-10)
 static constexpr int MAX_REFINE = 50;
+// a node's secant compliance is updated only where its pressure moved by more than this
+// fraction of the largest pressure (else the quotient is rounding)
+static constexpr double SECANT_DP = 1e-9;
 
 /* ---------------------------------------------------------------------- */
 
@@ -91,6 +94,11 @@ FixHFRACFlow::FixHFRACFlow(LAMMPS *_lmp, int narg, char **arg) :
     dt_setup(0.0), time_assemble(0.0), time_gather(0.0), ilower(0), iupper(-1), nmax_atom(0),
     peratom(nullptr), refine_rounds(0), nretry(0), nrefine(0), nshort(0), worst_short(0.0)
 {
+  secant_ok = last_solve_relaxed = couple_done = false;
+  couple_change = 0.0;
+  step_couple = couple_most = 0;
+  ncouple = 0;
+  vg_end = geo_error = 0.0;
   lambda = 1.0;
   porosity = 0.1;
   kmatrix = 1e-6;
@@ -105,6 +113,10 @@ FixHFRACFlow::FixHFRACFlow(LAMMPS *_lmp, int narg, char **arg) :
   forceflag = 1;
   verify = 0;
   dump_every = 0;
+  couple_tol = 1e-6;
+  couple_max = 50;
+  couple_newton = 1;
+  newton_krylov = 0;
 
   int iarg = 3;
   auto need = [&](const char *kw, int n) {
@@ -164,6 +176,22 @@ FixHFRACFlow::FixHFRACFlow(LAMMPS *_lmp, int narg, char **arg) :
     } else if (strcmp(kw, "resolve") == 0) {
       need(kw, 1);
       resolve = utils::logical(FLERR, arg[iarg + 1], false, lmp);
+    } else if (strcmp(kw, "couple") == 0) {
+      need(kw, 1);
+      if (strcmp(arg[iarg + 1], "no") == 0) {
+        couple_tol = 0.0;
+      } else {
+        need(kw, 2);
+        couple_tol = positive(kw);
+        if (couple_tol >= 1.0) error->all(FLERR, iarg + 1, "Fix hfrac/flow couple tol must be < 1");
+        couple_max = utils::inumeric(FLERR, arg[iarg + 2], false, lmp);
+        if (couple_max < 1)
+          error->all(FLERR, iarg + 2, "Fix hfrac/flow couple maxiter must be >= 1");
+        iarg++;
+      }
+    } else if (strcmp(kw, "newton") == 0) {
+      need(kw, 1);
+      couple_newton = utils::logical(FLERR, arg[iarg + 1], false, lmp);
     } else if (strcmp(kw, "reuse") == 0) {
       need(kw, 1);
       reuse = utils::inumeric(FLERR, arg[iarg + 1], false, lmp);
@@ -241,7 +269,7 @@ FixHFRACFlow::~FixHFRACFlow()
 
 int FixHFRACFlow::setmask()
 {
-  return PRE_FORCE | POST_FORCE;
+  return PRE_FORCE | POST_FORCE | END_OF_STEP;
 }
 
 /* ---------------------------------------------------------------------- */
@@ -283,11 +311,12 @@ void FixHFRACFlow::setup(int vflag)
     have_vf = true;
     update_apertures();
     fracture_volumes();
-    if (nsolve == 0) {
-      tot.fracture = 0.0;
-      for (double v : vf) tot.fracture += v;
-    }
+    vf_acc = vf;
+    vg_end = 0.0;
+    for (double v : vf) vg_end += v;
+    if (nsolve == 0) tot.fracture = vg_end;
   }
+  if ((int) beta.size() != nnodes) beta.assign(nnodes, 0.0);
   post_force(vflag);
 }
 
@@ -295,10 +324,12 @@ void FixHFRACFlow::pre_force(int)
 {
   // a new time step starts from the state the last one ended in
   p_start = p;
-  vf_start = vf;
+  vf_start = vf_acc;
   tot_start = tot;
   time_start = time;
   step_open = true;
+  step_couple = 0;
+  last_solve_relaxed = couple_done = false;
   solve();
 }
 
@@ -757,7 +788,232 @@ void FixHFRACFlow::beam_removed(tagint lo, tagint hi)
   if (broken[t]) return;
   broken[t] = 1;
   changed_since_setup++;
+  last_solve_relaxed = couple_done = false;
   if (resolve && step_open) solve();
+}
+
+/* ----------------------------------------------------------------------
+   Coupling with fix hfrac/relax (couple tol maxiter). The staggered scheme (flow solved at
+   the start of a step, the geometry relaxed under its forces, the new fracture volume seen by
+   the next step) is unstable once a fracture's compliance exceeds its storage and conductance
+   over a step: in.well on packing seed 1 with fstore 0.03 alternated its wellbore pressure
+   with growing amplitude until a relaxation failed. Here, after every relaxation that reached
+   its tolerance, the flow of the same step is solved again at the new geometry and the
+   network relaxed again under the new forces, until neither the pressures nor the apertures
+   change by more than tol of their largest values: the backward Euler step of the coupled
+   system. The fracture volume in each solve is linearised about the pressures the geometry is
+   in equilibrium with, V(p) = V + beta (p - p_used) (a fixed-stress split for the fracture
+   storage), beta per node the secant dV/dp of the last two solves of the sequence: for a
+   uniform error mode of compliance C the iteration contracts by (C - beta) / (S + beta), so
+   it converges for any beta > (C - S) / 2, in one step for beta = C, and beta cancels from the
+   converged answer. Between steps, breaks and load changes beta keeps its last value (0 at
+   first). The sequence ends with a relaxation under the last pressures.
+   With newton yes (default) each iterate is then improved by a Newton step on the coupled
+   system (newton_step), which takes the coupling between nodes that a diagonal beta misses.
+   Measured on in.well, packing seeds 1-10 (dt 1, fstore 0.03, couple tol 1e-6): the plain
+   fixed point (beta = 0) diverges (seed 3, step 15: change 4.2 after 50 solves); the secant
+   beta alone runs seeds 1-9 with at most 9-47 solves per sequence; with Newton steps at most
+   4-7 (24 on seed 7), the same broken beams; seed 10 stops at step 26 (see the doc).
+------------------------------------------------------------------------- */
+
+bool FixHFRACFlow::relaxed(int k)
+{
+  if (couple_tol <= 0.0 || !built || !step_open) return false;
+  if (couple_done) {    // the relaxation under the converged pressures is done
+    couple_done = false;
+    return false;
+  }
+  const std::vector<double> p_prev = p, b_prev = aperture;
+  secant_ok = last_solve_relaxed;
+  solve();
+  secant_ok = false;
+  last_solve_relaxed = true;
+  step_couple++;
+  ncouple++;
+  couple_most = std::max(couple_most, k + 1);
+  double pscale = 0.0, dp = 0.0, bscale = 0.0, db = 0.0;
+  for (int n = 0; n < nnodes; n++) {
+    pscale = std::max(pscale, std::fabs(p[n]));
+    dp = std::max(dp, std::fabs(p[n] - p_prev[n]));
+  }
+  for (auto &bd : bnds) pscale = std::max(pscale, std::fabs(bd.value));
+  for (int t = 0; t < nthroats; t++)
+    if (broken[t]) {
+      bscale = std::max(bscale, aperture[t]);
+      if (b_prev[t] > 0.0) db = std::max(db, std::fabs(aperture[t] - b_prev[t]));
+    }
+  dp /= std::max(pscale, 1e-300);
+  db /= std::max(bscale, 1e-300);
+  couple_change = std::max(dp, db);
+  if (!std::isfinite(couple_change))
+    error->all(FLERR,
+               "Fix hfrac/flow: the coupling with the relaxation gave a non-finite change "
+               "at step {}",
+               update->ntimestep);
+  if (couple_change <= couple_tol) {
+    couple_done = true;
+    return dp > 0.0;    // relax once more under the last pressures (unless they are unchanged)
+  }
+  if (k + 1 >= couple_max)
+    error->all(FLERR,
+               "Fix hfrac/flow: the coupling with the relaxation did not converge at step {}: "
+               "after {} solves the pressures changed by {:.3g} and the apertures by {:.3g} of "
+               "their largest values (couple tol {:.3g}; see doc: coupling)",
+               update->ntimestep, k + 1, dp, db, couple_tol);
+  if (couple_newton) newton_step(p_prev);
+  return true;
+}
+
+/* ----------------------------------------------------------------------
+   Newton step of the coupling. The solve after a relaxation is a map x -> G(x) from the
+   pressures x the geometry is in equilibrium with to new ones; its fixed point is the coupled
+   answer. Its derivative needs the network's response to a pressure change v: forces
+   dF = -grad(v) pi r^2 (the gradient samples), displacements du = K^-1 dF (fix hfrac/relax's
+   stiffness, Relaxer::linear_response), aperture changes db = n . (du_j - du_i) of the open
+   throats, and with them the changes of the fracture volumes and of the cubic-law fluxes,
+   dR(v). Then G'(x) v = -A^-1 (dR(v) - beta v / dt), A the matrix of the last solve, and
+   (I - G') d = G(x) - x is solved by GMRES (replicated vectors, at most NEWTON_KRYLOV
+   iterations, to NEWTON_RTOL of the right-hand side), each iteration one mechanics solve and
+   one flow solve. The relaxation then runs under x + d. Falls back to the plain fixed point
+   (p = G(x)) when no stiffness is at hand.
+------------------------------------------------------------------------- */
+
+static constexpr int NEWTON_KRYLOV = 30;
+static constexpr double NEWTON_RTOL = 1e-3;
+
+void FixHFRACFlow::newton_step(const std::vector<double> &x)
+{
+  HFRAC_NS::Relaxer *relaxer = nullptr;
+  for (auto &ifix : modify->get_fix_list())
+    if ((relaxer = dynamic_cast<HFRAC_NS::Relaxer *>(ifix))) break;
+  if (!relaxer || !forceflag) return;
+  const double dt = update->dt;
+  const tagint ntag = sample_ptr.size() - 2;
+  double *radius = atom->radius;
+
+  // A^-1 w, A the scaled matrix of the last solve
+  auto inverse = [&](const std::vector<double> &w, std::vector<double> &out) {
+    const int nrow = iupper - ilower + 1;
+    std::vector<double> b(nrow), y(nrow, 0.0), mine(nrow);
+    for (int r = 0; r < nrow; r++) {
+      const int n = node_of_row[ilower + r];
+      b[r] = w[n] / std::sqrt(diag_last[n]);
+    }
+    int its;
+    double rr;
+    std::string msg;
+    solver->solve(b, y, its, rr, msg);
+    for (int r = 0; r < nrow; r++) mine[r] = y[r] / std::sqrt(diag_last[node_of_row[ilower + r]]);
+    const auto all = allgatherv(mine, MPI_DOUBLE, world);
+    out.assign(nnodes, 0.0);
+    for (int r = 0; r < nnodes; r++) out[node_of_row[r]] = all[r];
+  };
+  // (I - G') v
+  std::vector<double> floc(2 * (ntag + 1)), fall(floc.size()), du;
+  bool ok = true;
+  auto op = [&](const std::vector<double> &v, std::vector<double> &out) {
+    std::fill(floc.begin(), floc.end(), 0.0);
+    for (int i = 0; i < atom->nlocal; i++) {
+      const tagint t = atom->tag[i];
+      if (t > ntag || !(atom->mask[i] & groupbit) || atom->nspecial[i][0] == 0) continue;
+      double g[2] = {0.0, 0.0};
+      for (int k = sample_ptr[t]; k < sample_ptr[t + 1]; k++)
+        if (sample_node[k] >= 0)
+          for (int c = 0; c < 2; c++) g[c] += sample_w[3 * k + 1 + c] * v[sample_node[k]];
+      const double area = MY_PI * radius[i] * radius[i];
+      floc[2 * t] = -g[0] * area;
+      floc[2 * t + 1] = -g[1] * area;
+    }
+    MPI_Allreduce(floc.data(), fall.data(), floc.size(), MPI_DOUBLE, MPI_SUM, world);
+    ok = ok && relaxer->linear_response(fall, du);
+    std::vector<double> dr(nnodes, 0.0);
+    for (int n = 0; n < nnodes; n++) dr[n] = -beta[n] * v[n] / dt;
+    if (ok)
+      for (int t = 0; t < nthroats; t++) {
+        if (!broken[t] || (open_dir[2 * t] == 0.0 && open_dir[2 * t + 1] == 0.0)) continue;
+        const Throat &th = throats[t];
+        const double db = open_dir[2 * t] * (du[2 * th.tj] - du[2 * th.ti]) +
+            open_dir[2 * t + 1] * (du[2 * th.tj + 1] - du[2 * th.ti + 1]);
+        const double dv = fstore * db * th.len / dt;
+        const double b = aperture[t];
+        const double dT = (lambda / kmatrix) * 3.0 * b * b / (12.0 * th.len) * db;
+        if (th.b == NOFLOW) continue;
+        const double po = th.b >= 0 ? p[th.b] : bnds[FIXED - th.b].value;
+        const double dflux = dT * (p[th.a] - po);
+        if (th.b >= 0) {
+          dr[th.a] += 0.5 * dv + dflux;
+          dr[th.b] += 0.5 * dv - dflux;
+        } else
+          dr[th.a] += dv + dflux;
+      }
+    inverse(dr, out);
+    for (int n = 0; n < nnodes; n++) out[n] += v[n];
+  };
+
+  // GMRES on (I - G') d = f, f = G(x) - x, from d = 0
+  const int n = nnodes, m = NEWTON_KRYLOV;
+  std::vector<double> f(n);
+  for (int q = 0; q < n; q++) f[q] = p[q] - x[q];
+  auto dot = [&](const std::vector<double> &a, const std::vector<double> &b) {
+    double s = 0.0;
+    for (int q = 0; q < n; q++) s += a[q] * b[q];
+    return s;
+  };
+  const double beta0 = std::sqrt(dot(f, f));
+  if (!(beta0 > 0.0)) return;
+  std::vector<std::vector<double>> V(1, f);
+  for (double &e : V[0]) e /= beta0;
+  Eigen::MatrixXd H = Eigen::MatrixXd::Zero(m + 1, m);
+  std::vector<double> w;
+  int k = 0;
+  double res = beta0;
+  Eigen::VectorXd y;
+  for (; k < m && res > NEWTON_RTOL * beta0; k++) {
+    op(V[k], w);
+    if (!ok) return;
+    for (int j = 0; j <= k; j++) {    // modified Gram-Schmidt
+      H(j, k) = dot(w, V[j]);
+      for (int q = 0; q < n; q++) w[q] -= H(j, k) * V[j][q];
+    }
+    H(k + 1, k) = std::sqrt(dot(w, w));
+    // the least-squares residual of the Hessenberg system
+    Eigen::VectorXd g = Eigen::VectorXd::Zero(k + 2);
+    g[0] = beta0;
+    y = H.topLeftCorner(k + 2, k + 1).colPivHouseholderQr().solve(g);
+    res = (g - H.topLeftCorner(k + 2, k + 1) * y).norm();
+    if (!(H(k + 1, k) > 1e-14 * beta0)) {
+      k++;
+      break;
+    }
+    for (double &e : w) e /= H(k + 1, k);
+    V.push_back(w);
+  }
+  if (k == 0 || !y.allFinite()) return;
+  std::vector<double> d(n, 0.0);
+  for (int j = 0; j < k; j++)
+    for (int q = 0; q < n; q++) d[q] += y[j] * V[j][q];
+  for (int q = 0; q < n; q++) p[q] = x[q] + d[q];
+  newton_krylov += k;
+}
+
+/* Balance with the geometry: the step's injected - outflow - matrix storage against the change
+   of the fracture volume of the discs' positions at the end of the step (not the volume the
+   solve accounted for). It measures what the pressure solve does not: the lag between the
+   fracture volume the flow saw and the one the relaxation produced (the whole coupling error
+   of couple no; about couple tol with coupling). */
+void FixHFRACFlow::end_of_step()
+{
+  if (!built) return;
+  update_apertures();
+  fracture_volumes();
+  double vg = 0.0;
+  for (double v : vf) vg += v;
+  const double inj = tot.injected - tot_start.injected, out = tot.outflow - tot_start.outflow,
+               dm = tot.matrix - tot_start.matrix, dv = vg - vg_end;
+  const double scale =
+      std::max({std::fabs(inj), std::fabs(out), std::fabs(dm), std::fabs(dv), 1e-300});
+  geo_error = std::fabs(inj - out - dm - dv) / scale;
+  vg_end = vg;
 }
 
 // apertures of the broken throats, computed by the owner of the lower-tag disc
@@ -777,12 +1033,23 @@ void FixHFRACFlow::update_apertures()
                  throats[t].ti, throats[t].tj);
     j = domain->closest_image(i, j);
     const double dx = x[j][0] - x[i][0], dy = x[j][1] - x[i][1];
+    const double d = std::sqrt(dx * dx + dy * dy);
     mine.push_back(t);
-    mine.push_back(std::max(std::sqrt(dx * dx + dy * dy) - throats[t].width, 0.0) + bres);
+    mine.push_back(std::max(d - throats[t].width, 0.0) + bres);
+    // the opening direction of an open throat (d > d0), else 0: the aperture's derivative
+    const bool open = d > throats[t].width;
+    mine.push_back(open ? dx / d : 0.0);
+    mine.push_back(open ? dy / d : 0.0);
   }
   const auto all = allgatherv(mine, MPI_DOUBLE, world);
   std::fill(aperture.begin(), aperture.end(), 0.0);
-  for (size_t k = 0; k < all.size(); k += 2) aperture[(int) all[k]] = all[k + 1];
+  open_dir.assign(2 * nthroats, 0.0);
+  for (size_t k = 0; k < all.size(); k += 4) {
+    const int t = (int) all[k];
+    aperture[t] = all[k + 1];
+    open_dir[2 * t] = all[k + 2];
+    open_dir[2 * t + 1] = all[k + 3];
+  }
 }
 
 // fstore times the volume b l of each broken throat, halved between its two pores
@@ -829,14 +1096,34 @@ void FixHFRACFlow::solve()
   std::vector<double> T(nthroats);
   for (int t = 0; t < nthroats; t++) T[t] = conductance(t);
   fracture_volumes();
+  // the present geometry is in equilibrium with the pressures of the last solve (the last
+  // relaxation applied their forces); the fracture volume is linearised about them,
+  // V(p) = vf + beta (p - p_used), with beta the secant compliance of the last two solves of
+  // a coupling sequence (see relaxed)
+  p_used = p;
+  if ((int) beta.size() != nnodes) beta.assign(nnodes, 0.0);
+  if (secant_ok) {
+    double pscale = 0.0;
+    for (int n = 0; n < nnodes; n++) pscale = std::max(pscale, std::fabs(p_used[n]));
+    // Measured on in.well, packing seeds 1-10: keeping the last value where the secant is
+    // negative, or the largest one of the sequence, and leaving out nodes whose throats opened
+    // or closed in between, each failed on seeds that this rule runs through
+    for (int n = 0; n < nnodes; n++) {
+      const double dp = p_used[n] - p_used_last[n];
+      if (std::fabs(dp) > SECANT_DP * pscale) beta[n] = std::max((vf[n] - vf_last[n]) / dp, 0.0);
+    }
+  }
+  vf_last = vf;
+  p_used_last = p_used;
 
   std::vector<double> diag(nnodes), rhs(nnodes), Q(nnodes, 0.0);
   for (auto &s : sources) Q[s.node] += s.rate;
   for (auto &b : bnds)
     if (!b.fixed) Q[b.node] += b.value;
   for (int n = 0; n < nnodes; n++) {
-    diag[n] = storage0[n] / dt;
-    rhs[n] = storage0[n] / dt * p_start[n] + Q[n] - (vf[n] - vf_start[n]) / dt;
+    diag[n] = (storage0[n] + beta[n]) / dt;
+    rhs[n] =
+        (storage0[n] * p_start[n] + beta[n] * p_used[n]) / dt + Q[n] - (vf[n] - vf_start[n]) / dt;
   }
   for (int t = 0; t < nthroats; t++) {
     const Throat &th = throats[t];
@@ -894,6 +1181,7 @@ void FixHFRACFlow::solve()
     changed_since_setup = 0;
   }
   solver->set_matrix(rowptr, cols, vals, setup);
+  diag_last = diag;
   const double t1 = MPI_Wtime();
   time_assemble += t1 - t0;
   std::string msg;
@@ -1004,9 +1292,11 @@ void FixHFRACFlow::solve()
     else
       inj += bd.flow * dt;
   }
+  vf_acc.resize(nnodes);
   for (int n = 0; n < nnodes; n++) {
+    vf_acc[n] = vf[n] + beta[n] * (p[n] - p_used[n]);
     dm += storage0[n] * (p[n] - p_start[n]);
-    df += vf[n] - vf_start[n];
+    df += vf_acc[n] - vf_start[n];
   }
   tot.injected = tot_start.injected + inj;
   tot.outflow = tot_start.outflow + out;
@@ -1044,7 +1334,8 @@ void FixHFRACFlow::exact_residual(const std::vector<double> &T, const std::vecto
                                   std::vector<double> &r) const
 {
   const double dt = update->dt;
-  for (int n = 0; n < nnodes; n++) r[n] = storage0[n] / dt * (p_start[n] - p[n]) + src[n];
+  for (int n = 0; n < nnodes; n++)
+    r[n] = (storage0[n] * (p_start[n] - p[n]) + beta[n] * (p_used[n] - p[n])) / dt + src[n];
   for (int t = 0; t < nthroats; t++) {
     const Throat &th = throats[t];
     if (th.b == NOFLOW) continue;
@@ -1115,7 +1406,7 @@ double FixHFRACFlow::coarse_correction(const std::vector<double> &T, const std::
         next[n] = z[n];
         continue;
       }
-      double d = storage0[n] / dt;
+      double d = (storage0[n] + beta[n]) / dt;
       std::vector<std::pair<int, double>> acc;
       for (int q = node_throat_ptr[n]; q < node_throat_ptr[n + 1]; q++) {
         const int t = node_throat[q];
@@ -1143,7 +1434,7 @@ double FixHFRACFlow::coarse_correction(const std::vector<double> &T, const std::
   std::vector<double> R(ncl, 0.0);
   std::vector<Eigen::Triplet<double>> E;
   for (int n = 0; n < nnodes; n++) {
-    const double sn = storage0[n] / dt;
+    const double sn = (storage0[n] + beta[n]) / dt;
     for (auto &ka : z[n]) {
       R[ka.first] += ka.second * r[n];
       for (auto &kb : z[n]) E.emplace_back(ka.first, kb.first, sn * ka.second * kb.second);
@@ -1266,11 +1557,14 @@ void FixHFRACFlow::post_run()
     utils::logmesg(lmp,
                    "fix hfrac/flow: {} solves, {} AMG setups, {} refinement solves, {} solves "
                    "retried with a new setup, {} solves left short of tol (worst residual "
-                   "{:.3g}) in all; this run's wall "
+                   "{:.3g}) in all; in this run {} coupling solves (at most {} in one "
+                   "sequence); this run's wall "
                    "time in assembly {:.3f} s, AMG setup {:.3f} s, Krylov solve {:.3f} s, "
                    "gather and volumes {:.3f} s\n",
-                   nsolve, nsetup, nrefine, nretry, nshort, worst_short, time_assemble, setup,
-                   solve, time_gather);
+                   nsolve, nsetup, nrefine, nretry, nshort, worst_short, ncouple, couple_most,
+                   time_assemble, setup, solve, time_gather);
+  ncouple = 0;
+  couple_most = 0;
 }
 
 double FixHFRACFlow::compute_vector(int n)
@@ -1304,6 +1598,10 @@ double FixHFRACFlow::compute_vector(int n)
       return verify_err;
     case 12:
       return verify_cond;
+    case 13:
+      return step_couple;
+    case 14:
+      return geo_error;
     default: {
       const int k = (n - NVECTOR) / 2;
       return (n - NVECTOR) % 2 ? bnds[k].flow : bnds[k].pressure;

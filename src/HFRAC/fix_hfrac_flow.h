@@ -15,7 +15,7 @@ FixStyle(hfrac/flow,FixHFRACFlow);
 #define LMP_FIX_HFRAC_FLOW_H
 
 #include "fix.h"
-#include "hfrac_break_observer.h"
+#include "hfrac_listener.h"
 
 #include <array>
 #include <memory>
@@ -27,7 +27,7 @@ namespace HFRAC_NS {
   class LinearSolver;
 }
 
-class FixHFRACFlow : public Fix, public HFRAC_NS::BreakObserver {
+class FixHFRACFlow : public Fix, public HFRAC_NS::RelaxListener {
  public:
   FixHFRACFlow(class LAMMPS *, int, char **);
   ~FixHFRACFlow() override;
@@ -41,12 +41,16 @@ class FixHFRACFlow : public Fix, public HFRAC_NS::BreakObserver {
   void restart(char *) override;
   double memory_usage() override;
   void beam_removed(tagint lo, tagint hi) override;
+  bool relaxed(int k) override;
+  void end_of_step() override;
   void post_run() override;
 
  protected:
   // keywords
   double lambda, porosity, kmatrix, bres, fstore, p_init, tol;
   int maxiter, method, resolve, reuse, forceflag, verify, dump_every;
+  double couple_tol;    // coupling with fix hfrac/relax: pressure and aperture change (0: off)
+  int couple_max;       // at most this many solves after relaxations per sequence
   std::string pores_file, dump_prefix;
 
   struct Boundary {    // boundary edges inside a region, joined to one node
@@ -85,6 +89,22 @@ class FixHFRACFlow : public Fix, public HFRAC_NS::BreakObserver {
   // state
   std::vector<double> p, p_start, vf, vf_start;    // node pressures, fracture volume per node
   std::vector<double> storage0;                    // n * area per node
+  // Coupling (see the .cpp): per node the fracture compliance beta = dV/dp (secant), the
+  // pressures the present geometry is in equilibrium with, the fracture volume the solve
+  // accounts for (vf + beta (p - p_used)), and the last solve's volumes and p_used
+  std::vector<double> beta, p_used, vf_acc, vf_last, p_used_last;
+  bool secant_ok, last_solve_relaxed, couple_done;
+  int couple_newton;                // Newton steps (else the plain fixed point)
+  std::vector<double> diag_last;    // the diagonal of the last solve's matrix
+  std::vector<double> open_dir;     // per throat: opening direction (0 0: closed)
+  bigint newton_krylov;             // GMRES iterations of the Newton steps in this run
+  void newton_step(const std::vector<double> &x);
+  double couple_change;    // largest relative change of the last coupling solve
+  int step_couple;         // coupling solves in this step
+  bigint ncouple;          // and in the run
+  int couple_most;         // most in one sequence in this run
+  double vg_end;           // fracture volume of the geometry at the end of the last step
+  double geo_error;        // last step's balance with that geometric volume (see end_of_step)
   double time, time_start;
   double verify_err, verify_cond;    // verify yes: difference to a direct solve, condition
   bool have_vf;                      // fracture volumes of the present state known

@@ -31,6 +31,7 @@
 #include "group.h"
 #include "hfrac_beam_kernel.h"
 #include "hfrac_ldlt.h"
+#include "hfrac_listener.h"
 #include "math_const.h"
 #include "memory.h"
 #include "modify.h"
@@ -55,7 +56,7 @@ using namespace FixConst;
 using MathConst::MY_PI;
 using namespace HFRAC_NS;
 
-static constexpr int NVECTOR = 9;
+static constexpr int NVECTOR = 10;
 // element: two mobile indices (-1: held), the tag pair, the kind (beam or contact), a 6 x 6
 // block ordered (lower tag, higher tag)
 enum { EL_A, EL_B, EL_TLO, EL_THI, EL_KIND, EL_H, ELEM = EL_H + 36 };
@@ -73,8 +74,11 @@ static constexpr double REGULARISE = 1e-10;
 static constexpr double TRACK = 3e-3, TRACK_REL = 1e-2;
 /* Newton's globalisation: halvings of a Newton step before damped steps are tried, the
    halvings of each damped step, and the range of the damping factor mu */
-static constexpr int NHALF = 11, NHALF_DAMPED = 4;
+static constexpr int NHALF = 11, NHALF_DAMPED = 4, NHALF_ASCENT = 2;
 static constexpr double MU0 = 1e-4, MU_MAX = 1e4;
+// energy line search: sufficient decrease, and the relative change of the energy below which
+// it is rounding (the sum of squares judges then)
+static constexpr double ARMIJO = 1e-4, ENERGY_ROUND = 1e-12;
 static constexpr double TOL_MIN = 1e-12;    // smallest tol: 100 x the rounding of the forces
 
 /* ---------------------------------------------------------------------- */
@@ -365,9 +369,9 @@ FixHFRACRelax::FixHFRACRelax(LAMMPS *_lmp, int narg, char **arg) :
     solver(nullptr), reneighbor_next(false), fscale(1.0), lscale(1.0), nmobile(0), store(nullptr),
     id_store(nullptr), have_prev(false), have_incr(false), natoms_prev(0), pending(false),
     end_tau(2.0), last_tau(0.0), step_lambda(1.0), nbroken(0), step_breaks(0), step_relax(0),
-    step_iter(0), step_linear(0), step_factor(0), last_iter(0), last_residual(0.0), worst_tag(0),
-    nloose(0), graph_built(false), stalled(false), ndamped(0), norm2(0.0), unbalanced(false),
-    nunbalanced(0), sym_groupbit(0), sym_dir(0)
+    step_iter(0), step_linear(0), step_factor(0), last_iter(0), step_couple(0), last_residual(0.0),
+    worst_tag(0), nloose(0), graph_built(false), stalled(false), ndamped(0), norm2(0.0),
+    unbalanced(false), nunbalanced(0), sym_groupbit(0), sym_dir(0)
 {
   method = NEWTON;
   breakflag = 1;
@@ -568,7 +572,7 @@ void FixHFRACRelax::setup(int vflag)
   find_loose();
   if (method == NEWTON) build_mobile_index();
 
-  step_breaks = step_relax = step_iter = step_linear = step_factor = 0;
+  step_breaks = step_relax = step_iter = step_linear = step_factor = step_couple = 0;
   if (setupflag) {
     relax_and_break(vflag);
     pending = false;    // a rewound step's beams broke just now
@@ -579,7 +583,7 @@ void FixHFRACRelax::setup(int vflag)
 
 void FixHFRACRelax::post_force(int vflag)
 {
-  step_breaks = step_relax = step_iter = step_linear = step_factor = 0;
+  step_breaks = step_relax = step_iter = step_linear = step_factor = step_couple = 0;
   step_lambda = 1.0;
   if (pending) {    // the beams that the last step's load overloaded break now, at that load
     pending = false;
@@ -776,13 +780,25 @@ void FixHFRACRelax::finish_step(int vflag)
 int FixHFRACRelax::relax()
 {
   step_relax++;
-  int it = 0;
-  if (method == NEWTON)
-    it = relax_newton();
-  else if (method == FIRE)
-    it = relax_fire();
-  else
-    it = relax_cg();
+  auto run_method = [&]() {
+    if (method == NEWTON) return relax_newton();
+    if (method == FIRE) return relax_fire();
+    return relax_cg();
+  };
+  int it = run_method();
+  // Coupling: a listener whose loads depend on the geometry (fix hfrac/flow's pressures)
+  // updates them after each relaxation that reached tol; relax again under the new loads until
+  // none changes them (each listener tests its own convergence and stops the run if it fails)
+  for (int k = 0; last_residual <= tol; k++) {
+    bool again = false;
+    // a copy: get_fix_list() rebuilds the list it returns, and a listener may call it
+    const std::vector<Fix *> fixes = modify->get_fix_list();
+    for (auto *ifix : fixes)
+      if (auto *l = dynamic_cast<RelaxListener *>(ifix)) again = l->relaxed(k) || again;
+    if (!again) break;
+    step_couple++;
+    it += run_method();
+  }
   step_iter += it;
   // No beam is removed from a state out of equilibrium: its worst beam would be chosen by
   // where the iteration stopped, not by the physics (and differ with the rank count)
@@ -836,6 +852,14 @@ void FixHFRACRelax::energy_force(int vflag, bool final)
   if (force->pair) force->pair->compute(1, vflag);
   force->bond->compute(1, vflag);
   if (force->newton) comm->reverse_comm();
+  // the internal energy and forces, for the energy line search (the rest is added by fixes)
+  e_int = force->bond->energy + (force->pair ? force->pair->eng_vdwl : 0.0);
+  fint.resize(3 * atom->nlocal);
+  for (int i = 0; i < atom->nlocal; i++) {
+    fint[3 * i] = atom->f[i][0];
+    fint[3 * i + 1] = atom->f[i][1];
+    fint[3 * i + 2] = atom->torque[i][2];
+  }
   // other force-adding fixes act in every evaluation; in the final one only those before this
   // fix, since LAMMPS itself calls the ones after it once this fix returns
   for (auto &ifix : modify->get_fix_list()) {
@@ -926,6 +950,50 @@ void FixHFRACRelax::build_mobile_index()
   mobile_index.assign(atom->map_tag_max + 1, -1);
   for (int k = 0; k < nmobile; k++) mobile_index[all[k]] = k;
   solver->have_pattern = solver->have_factor = false;
+}
+
+bool FixHFRACRelax::linear_response(const std::vector<double> &f, std::vector<double> &du)
+{
+  int ok = method == NEWTON && solver->have_pattern;
+  MPI_Bcast(&ok, 1, MPI_INT, 0, world);
+  if (!ok) return false;
+  du.assign(f.size(), 0.0);
+  const tagint ntag = std::min<tagint>(mobile_index.size(), f.size() / 2);
+  std::vector<double> out(3 * nmobile, 0.0);
+  // the normal component of a disc on a mirror line is out of the system (assemble_local)
+  std::vector<int> sym_loc(sym_groupbit ? ntag : 0, 0), sym(sym_loc.size(), 0);
+  if (sym_groupbit) {
+    for (int i = 0; i < atom->nlocal; i++)
+      if ((atom->mask[i] & sym_groupbit) && atom->tag[i] < ntag) sym_loc[atom->tag[i]] = 1;
+    MPI_Reduce(sym_loc.data(), sym.data(), ntag, MPI_INT, MPI_MAX, 0, world);
+  }
+  int status = 0;
+  if (comm->me == 0) {
+    Eigen::VectorXd rhs = Eigen::VectorXd::Zero(3 * nmobile), x(3 * nmobile);
+    for (tagint t = 0; t < ntag; t++) {
+      const int a = mobile_index[t];
+      if (a < 0) continue;
+      rhs[3 * a] = f[2 * t];
+      rhs[3 * a + 1] = f[2 * t + 1];
+      if (!sym.empty() && sym[t]) rhs[3 * a + sym_dir] = 0.0;
+    }
+    int nlin = 0, nfac = 0;
+    status = solver->solve(rhs, x, 1e-10 * rhs.norm(), refactor_iters, nlin, nfac);
+    if (status == 0 && x.allFinite())
+      Eigen::Map<Eigen::VectorXd>(out.data(), 3 * nmobile) = x;
+    else
+      status = 1;
+  }
+  MPI_Bcast(&status, 1, MPI_INT, 0, world);
+  if (status) return false;
+  MPI_Bcast(out.data(), 3 * nmobile, MPI_DOUBLE, 0, world);
+  for (tagint t = 0; t < ntag; t++) {
+    const int a = mobile_index[t];
+    if (a < 0) continue;
+    du[2 * t] = out[3 * a];
+    du[2 * t + 1] = out[3 * a + 1];
+  }
+  return true;
 }
 
 // elements (beams and contacts) counted once over all ranks
@@ -1132,7 +1200,18 @@ int FixHFRACRelax::relax_newton()
     // A Newton step that finds no decrease in NHALF halvings is taken back, and damped steps
     // (Levenberg-Marquardt, mu growing tenfold from MU0) are tried instead; if none decreases
     // the residual, the relaxation stops there and says so.
-    int accepted = line_search(duvec, resid, NHALF, assemble);
+    // A Newton step along which the potential rises (F . du <= 0: the tangent has negative
+    // curvature along it, e.g. a disc pushed by a pressure force across the line of its last
+    // beams) leads towards a saddle or a maximum and creeps there (measured: in.well on
+    // packing seed 10, 300 iterations at residual 2.2, each step halved 5-11 times). Such a
+    // step is kept only if it lowers the residual within NHALF_ASCENT halvings (an unstable
+    // equilibrium close by, e.g. a sample under dead-load compression held at one disc, whose
+    // rigid rotation has negative curvature); else damped steps with a positive definite
+    // matrix, judged by the potential, are taken.
+    double fdu = 0.0;
+    if (me == 0) fdu = rhs.dot(du);
+    MPI_Bcast(&fdu, 1, MPI_DOUBLE, 0, world);
+    int accepted = line_search(duvec, resid, fdu > 0.0 ? NHALF : NHALF_ASCENT, assemble);
     for (double mu = MU0; !accepted && mu <= MU_MAX; mu *= 10.0) {
       int ok = 0;
       if (me == 0) {
@@ -1143,7 +1222,7 @@ int FixHFRACRelax::relax_newton()
       MPI_Bcast(&ok, 1, MPI_INT, 0, world);
       if (!ok) continue;
       MPI_Bcast(duvec.data(), 3 * nmobile, MPI_DOUBLE, 0, world);
-      accepted = line_search(duvec, resid, NHALF_DAMPED, assemble);
+      accepted = line_search(duvec, resid, NHALF_DAMPED, assemble, true);
       ndamped++;
     }
     if (!accepted) {
@@ -1168,7 +1247,7 @@ int FixHFRACRelax::relax_newton()
    discs there (resid the new residual, assemble set when the matrix should be assembled
    anew), or 0 with the discs back where they started. */
 int FixHFRACRelax::line_search(const std::vector<double> &du, double &resid, int nhalf,
-                               int &assemble)
+                               int &assemble, bool energy)
 {
   double umax = 0.0, tmax = 0.0;
   for (int a = 0; a < nmobile; a++) {
@@ -1192,12 +1271,41 @@ int FixHFRACRelax::line_search(const std::vector<double> &du, double &resid, int
   // The merit is the sum of squares: with the exact tangent every Newton step is a descent
   // direction for it (d/ds |F|^2 = -2 |F|^2), which the largest component is not (measured:
   // with it as the merit, relaxations of in.well on packing seed 1 stalled at residual 3).
+  // energy: the merit is the potential Pi = E (beams, contacts) - F_ext . x, with F_ext the
+  // forces the other fixes add, constant during a relaxation (pressure, tractions); the step
+  // must lower it by an Armijo fraction of s F . du, where a rounding-sized change of E falls
+  // back to the sum of squares.
   const double merit0 = norm2;
+  double e0 = 0.0, fdu = 0.0, wext = 0.0;
+  if (energy) {
+    double loc[3] = {e_int, 0.0, 0.0}, all[3];
+    for (int i = 0; i < atom->nlocal; i++)
+      if (mobile(i)) {
+        const int a = mobile_index[atom->tag[i]];
+        const double g[3] = {atom->f[i][0], atom->f[i][1], atom->torque[i][2]};
+        for (int c = 0; c < 3; c++) {
+          loc[1] += g[c] * du[3 * a + c];
+          loc[2] += (g[c] - fint[3 * i + c]) * du[3 * a + c];
+        }
+      }
+    MPI_Allreduce(loc, all, 3, MPI_DOUBLE, MPI_SUM, world);
+    e0 = all[0];
+    fdu = all[1];
+    wext = all[2];
+    if (!(fdu > 0.0)) return 0;    // not a descent direction of Pi
+  }
   for (int tries = 0; tries <= nhalf; tries++) {
     move_to(scale);
     energy_force(0);
     const double r_new = residual();
-    if (norm2 < merit0) {
+    bool lower = norm2 < merit0;
+    if (energy) {
+      double e1;
+      MPI_Allreduce(&e_int, &e1, 1, MPI_DOUBLE, MPI_SUM, world);
+      if (std::fabs(e1 - e0) > ENERGY_ROUND * std::fabs(e0))
+        lower = (e1 - e0) - scale * wext <= -ARMIJO * scale * fdu;
+    }
+    if (lower) {
       assemble = (r_new > 0.1 * resid || tries > 0) ? 1 : 0;
       resid = r_new;
       return 1;
@@ -1649,6 +1757,8 @@ double FixHFRACRelax::compute_vector(int n)
       return step_lambda;
     case 8:
       return (double) nloose;
+    case 9:
+      return step_couple;
   }
   return 0.0;
 }

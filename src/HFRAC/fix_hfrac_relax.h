@@ -14,12 +14,13 @@ FixStyle(hfrac/relax,FixHFRACRelax);
 #define LMP_FIX_HFRAC_RELAX_H
 
 #include "fix.h"
+#include "hfrac_listener.h"
 
 #include <vector>
 
 namespace LAMMPS_NS {
 
-class FixHFRACRelax : public Fix {
+class FixHFRACRelax : public Fix, public HFRAC_NS::Relaxer {
  public:
   FixHFRACRelax(class LAMMPS *, int, char **);
   ~FixHFRACRelax() override;
@@ -43,6 +44,7 @@ class FixHFRACRelax : public Fix {
   // forces and torques of the present state (final: the evaluation left for output, see the
   // .cpp); the energies are left in the styles for LAMMPS's output, not reduced here
   void energy_force(int vflag, bool final = false);
+  bool linear_response(const std::vector<double> &f, std::vector<double> &du) override;
 
  protected:
   enum { NEWTON, FIRE, CG };
@@ -85,6 +87,7 @@ class FixHFRACRelax : public Fix {
   // statistics: per step and in total
   bigint nbroken;
   int step_breaks, step_relax, step_iter, step_linear, step_factor, last_iter;
+  int step_couple;    // relaxations again after a listener changed its loads (coupling)
   double last_residual;
   int worst_tag;    // atom with the largest residual
   enum { T_FORCE, T_ASSEMBLE, T_SOLVE, T_UPDATE, T_REBREAK, NTIMING };
@@ -107,7 +110,10 @@ class FixHFRACRelax : public Fix {
   double residual();
   void rotate(int i, double dtheta);
   int relax_newton();
-  int line_search(const std::vector<double> &du, double &resid, int nhalf, int &assemble);
+  int line_search(const std::vector<double> &du, double &resid, int nhalf, int &assemble,
+                  bool energy = false);
+  double e_int;                 // this rank's beam and contact energy at the last evaluation
+  std::vector<double> fint;     // and its internal forces and torques (x, y, z per local atom)
   bool stalled;                 // the last relaxation found no step that lowers the residual
   bigint ndamped;               // damped (Levenberg-Marquardt) Newton steps in this run
   double norm2;                 // sum of squares of the scaled residual, set by residual()

@@ -1,0 +1,44 @@
+/* -*- c++ -*- ----------------------------------------------------------
+   HFRAC: the listener of the relaxation. A fix that must hear of every beam that
+   bond_style hfrac/beam removes (BondHFRACBeam::remove_beam), or of every relaxation of
+   fix hfrac/relax that reached its tolerance, derives from this as well:
+   - beam_removed() is called on every rank, in removal order, right after the removal;
+   - relaxed(k) is called on every rank after the k-th relaxation of one sequence (k = 0:
+     the first, under the loads of the step or of the last break) has reached tol; it returns
+     true when the listener changed the loads it applies (fix hfrac/flow: pressures solved
+     again at the new geometry), and fix hfrac/relax then relaxes again and calls it with
+     k + 1. A listener that cannot converge stops the run with its own message.
+------------------------------------------------------------------------- */
+
+#ifndef LMP_HFRAC_LISTENER_H
+#define LMP_HFRAC_LISTENER_H
+
+#include "lmptype.h"
+
+#include <vector>
+
+namespace LAMMPS_NS {
+namespace HFRAC_NS {
+
+  class RelaxListener {
+   public:
+    virtual ~RelaxListener() noexcept(false) = default;
+    virtual void beam_removed(tagint lo, tagint hi) = 0;
+    virtual bool relaxed(int /*k*/) { return false; }
+  };
+
+  // The linear response of the relaxed network, offered by fix hfrac/relax (method newton):
+  // du = K^-1 f with K the stiffness of the last relaxation, f and du by tag (x and y of tag t
+  // at 2 t and 2 t + 1, the same on every rank; rotations free, held discs fixed, entries of
+  // discs that are not mobile ignored and returned as 0). Called on every rank; false where no
+  // stiffness is at hand.
+  class Relaxer {
+   public:
+    virtual ~Relaxer() noexcept(false) = default;
+    virtual bool linear_response(const std::vector<double> &f, std::vector<double> &du) = 0;
+  };
+
+}    // namespace HFRAC_NS
+}    // namespace LAMMPS_NS
+
+#endif
