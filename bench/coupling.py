@@ -5,12 +5,12 @@ not kept).
 
   ./hfrac bench coupling       examples/flow/in.well (a wellbore fed at a rate fractures a
                                confined sample) on packings 3, 5 and 6 to the same physical time
-                               T for dt = 1 ... 1/16 (4 halvings), with the coupling iterated
+                               T for dt = 1 ... 1/32 (5 halvings), with the coupling iterated
                                (default) and staggered (couple no); then at dt 1 and 1/4 the
                                coupling tolerance, resolve no, newton no and fracture storage
                                0 and 0.1. Quantities at whole times: wellbore pressure, broken
                                beams, fracture length (sum of the broken beams' lengths); errors
-                               against the run at dt 1/16 of the same packing and scheme.
+                               against the run at dt 1/32 of the same packing and scheme.
 """
 import argparse
 import json
@@ -29,7 +29,7 @@ OUT = os.path.join(HERE, "out", "coupling")
 RESULTS = os.path.join(HERE, "results")
 IN_WELL = os.path.join(TOP, "examples", "flow", "in.well")
 T = 24                      # physical time of every run (in.well's dt 1: 24 steps)
-DTS = [1.0, 0.5, 0.25, 0.125, 0.0625]
+DTS = [1.0, 0.5, 0.25, 0.125, 0.0625, 0.03125]
 SEEDS = [3, 5, 6]
 
 
@@ -108,9 +108,16 @@ def compare(a, ref):
     """Errors of run a against ref: wellbore pressure (largest difference over the whole times
     / largest pressure), broken beams and fracture length at T (relative)."""
     if a.get("error") or ref.get("error"):
-        return {"e_p": float("nan"), "e_broken": float("nan"), "e_length": float("nan")}
+        return {"e_p": float("nan"), "e_p_smooth": float("nan"), "e_broken": float("nan"),
+                "e_length": float("nan")}
     pa, pr = np.array(a["p_well"]), np.array(ref["p_well"])
-    return {"e_p": float(np.abs(pa - pr).max() / np.abs(pr).max()),
+    # the smooth part: whole times t >= 3 before the reference breaks a beam after t = 2 (the
+    # confinement breaks its wall beams in the first two steps)
+    nb = np.array(ref["broken"])
+    smooth = np.arange(len(nb)) >= 2
+    smooth &= np.cumsum(nb != nb[1]) == 0
+    e_s = float(np.abs(pa - pr)[smooth].max() / np.abs(pr).max()) if smooth.any() else float("nan")
+    return {"e_p": float(np.abs(pa - pr).max() / np.abs(pr).max()), "e_p_smooth": e_s,
             "e_broken": float(abs(a["broken"][-1] - ref["broken"][-1]) / max(ref["broken"][-1], 1)),
             "e_length": float(abs(a["length"][-1] - ref["length"][-1]) / max(ref["length"][-1], 1e-300))}
 
@@ -118,7 +125,9 @@ def compare(a, ref):
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--seeds", type=int, nargs="+", default=SEEDS)
+    ap.add_argument("--dts", type=float, nargs="+", default=DTS, help="time steps, finest last")
     args = ap.parse_args(argv)
+    DTS[:] = args.dts
     os.makedirs(RESULTS, exist_ok=True)
     res = {"T": T, "dts": DTS, "seeds": args.seeds, "runs": [], "dt_rows": [], "variant_rows": []}
     runs = {}
@@ -144,9 +153,12 @@ def main(argv=None):
                        "stopped": "yes" if r["error"] else ""}
                 if prev is not None and prev["e_p"] > 0 and e["e_p"] > 0:
                     row["order_p"] = float(np.log2(prev["e_p"] / e["e_p"]))
+                row["order_smooth"] = float("nan")
+                if prev is not None and prev["e_p_smooth"] > 0 and e["e_p_smooth"] > 0:
+                    row["order_smooth"] = float(np.log2(prev["e_p_smooth"] / e["e_p_smooth"]))
                 res["dt_rows"].append(row)
                 prev = e
-    # variants at dt 1 and 1/4 against the coupled dt 1/16 run of the same packing
+    # variants at dt 1 and 1/4 against the coupled run at the finest dt of the same packing
     variants = [("couple tol 1e-4", "couple=1e-4 50"), ("couple tol 1e-8", "couple=1e-8 50"),
                 ("resolve no", "resolve=no"), ("fstore 0", "fstore=0"), ("fstore 0.1", "fstore=0.1")]
     for label, opts in variants:
@@ -163,9 +175,9 @@ def main(argv=None):
                                             "couple_solves": r.get("couple_solves", 0),
                                             "wall_s": r["wall_s"], "stopped": "yes" if r["error"] else ""})
                 print(f"{label} seed {seed} dt {dt}: {r['wall_s']:.1f} s {r['error'] or ''}", flush=True)
-    cols = ["scheme", "seed", "dt", "e_p", "order_p", "e_broken", "e_length", "broken_T",
+    cols = ["scheme", "seed", "dt", "e_p", "order_p", "e_p_smooth", "order_smooth", "e_broken", "e_length", "broken_T",
             "broken_ref", "geo_error", "couple_solves", "wall_s", "stopped"]
-    vcols = ["variant", "seed", "dt", "e_p", "e_broken", "e_length", "geo_error", "couple_solves",
+    vcols = ["variant", "seed", "dt", "e_p", "e_p_smooth", "e_broken", "e_length", "geo_error", "couple_solves",
              "wall_s", "stopped"]
     stops = [f"- {r['name']}: {r['error']}" for r in res["runs"] if r["error"]]
     md = ["# Coupling of flow and relaxation against the time step", "",
@@ -173,12 +185,14 @@ def main(argv=None):
           f"t = {T}. e_p = largest wellbore-pressure difference at whole times / largest wellbore "
           "pressure, e_broken and e_length = relative difference of the broken beams and of their "
           f"total length at t = {T}, each against the run at dt {DTS[-1]} of the same packing and "
-          "scheme (nan: one of the two stopped with an error). order_p = log2 of the ratio of "
-          "e_p to that of the next coarser dt. geo_error = largest per-step balance with the "
+          "scheme (nan: one of the two stopped with an error). e_p_smooth = the same over the "
+          "whole times from t = 3 until the reference breaks a beam after t = 2 (before that the "
+          "confinement breaks wall beams). order = log2 of the ratio of the error to that of the "
+          "next coarser dt. geo_error = largest per-step balance with the "
           "geometry (f_flow[15]). wall_s = whole run, one core.", "",
           "## Time step", "", table(res["dt_rows"], cols), "",
-          "## Variants (dt 1 and 1/4) against the coupled run at dt 1/16", "",
-          "fstore rows are against their own run at dt 1/16 (another physics).", "",
+          f"## Variants (dt 1 and 1/4) against the coupled run at dt {DTS[-1]}", "",
+          f"fstore rows are against their own run at dt {DTS[-1]} (another physics).", "",
           table(res["variant_rows"], vcols), "", "## Runs that stopped", ""] + (stops or ["none"]) + [""]
     open(os.path.join(RESULTS, "coupling.json"), "w").write(json.dumps(res, indent=1))
     open(os.path.join(RESULTS, "coupling.md"), "w").write("\n".join(md))

@@ -858,7 +858,8 @@ bool FixHFRACFlow::relaxed(int k)
     error->all(FLERR,
                "Fix hfrac/flow: the coupling with the relaxation did not converge at step {}: "
                "after {} solves the pressures changed by {:.3g} and the apertures by {:.3g} of "
-               "their largest values (couple tol {:.3g}; see doc: coupling)",
+               "their largest values (couple tol {:.3g}; below about fix hfrac/relax's tol the "
+               "changes stop falling; see doc: Coupling)",
                update->ntimestep, k + 1, dp, db, couple_tol);
   if (couple_newton) newton_step(p_prev);
   return true;

@@ -30,8 +30,8 @@
 #include "force.h"
 #include "group.h"
 #include "hfrac_beam_kernel.h"
-#include "hfrac_ldlt.h"
 #include "hfrac_listener.h"
+#include "hfrac_newton.h"
 #include "math_const.h"
 #include "memory.h"
 #include "modify.h"
@@ -57,10 +57,6 @@ using MathConst::MY_PI;
 using namespace HFRAC_NS;
 
 static constexpr int NVECTOR = 10;
-// element: two mobile indices (-1: held), the tag pair, the kind (beam or contact), a 6 x 6
-// block ordered (lower tag, higher tag)
-enum { EL_A, EL_B, EL_TLO, EL_THI, EL_KIND, EL_H, ELEM = EL_H + 36 };
-enum { KIND_BEAM, KIND_CONTACT };
 static constexpr double REGULARISE = 1e-10;
 /* An element whose block moved by more than TRACK x k_n, or by more than TRACK_REL of its own
    largest entry (a light contact, whose stiffness grows from zero), from the one in the
@@ -71,7 +67,7 @@ static constexpr double REGULARISE = 1e-10;
    factor's elements (see relax_newton) made the coupled well test stall next to discs that
    lost their beams; with TRACK_REL from 3e-3 to 3e-2 it gives the same 13 beams as an
    exact solve. */
-static constexpr double TRACK = 3e-3, TRACK_REL = 1e-2;
+static constexpr double TRACK = 3e-3;    // TRACK_REL: hfrac_newton.h
 /* Newton's globalisation: halvings of a Newton step before damped steps are tried, the
    halvings of each damped step, and the range of the damping factor mu */
 static constexpr int NHALF = 11, NHALF_DAMPED = 4, NHALF_ASCENT = 2;
@@ -80,287 +76,6 @@ static constexpr double MU0 = 1e-4, MU_MAX = 1e4;
 // it is rounding (the sum of squares judges then)
 static constexpr double ARMIJO = 1e-4, ENERGY_ROUND = 1e-12;
 static constexpr double TOL_MIN = 1e-12;    // smallest tol: 100 x the rounding of the forces
-
-/* ---------------------------------------------------------------------- */
-
-// lexicographic order of elements by (lower tag, higher tag, kind): a decomposition-independent
-// order for the sums and the updates
-static bool element_less(const double *a, const double *b)
-{
-  if (a[EL_TLO] != b[EL_TLO]) return a[EL_TLO] < b[EL_TLO];
-  if (a[EL_THI] != b[EL_THI]) return a[EL_THI] < b[EL_THI];
-  return a[EL_KIND] < b[EL_KIND];
-}
-
-struct FixHFRACRelax::Solver {
-  using SpMat = Eigen::SparseMatrix<double>;
-
-  SpMat K;
-  ModifiableLDLT ldlt;    // rank-one modifications (hfrac_ldlt.h)
-  bool have_factor = false, have_pattern = false;
-  bool k_held = false;          // K was filled from held (the factor's elements), not from elems
-  std::vector<double> elems;    // the elements K holds, sorted (element_less)
-  std::vector<double> held;     // the elements the factor holds, sorted
-
-  bool factor()
-  {
-    ldlt.factorize(K);
-    have_factor = (ldlt.info() == Eigen::Success);
-    if (!k_held) held = elems;    // else K already holds the elements of held
-    return have_factor;
-  }
-
-  // factor += sign x the block H of the element (mobile indices a, b); false if it broke
-  bool modify(int a, int b, const double *H, double sign)
-  {
-    std::vector<int> dofs, loc;
-    const int idx[2] = {a, b};
-    for (int A = 0; A < 2; A++)
-      if (idx[A] >= 0)
-        for (int p = 0; p < 3; p++) {
-          dofs.push_back(3 * idx[A] + p);
-          loc.push_back(3 * A + p);
-        }
-    if (dofs.empty()) return true;
-    const int m = dofs.size();
-    Eigen::MatrixXd M(m, m);
-    for (int p = 0; p < m; p++)
-      for (int q = 0; q < m; q++) M(p, q) = sign * H[6 * loc[p] + loc[q]];
-    Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(M);
-    const double lmax = es.eigenvalues().cwiseAbs().maxCoeff();
-    if (lmax == 0.0) return true;
-    const double floor = 1e-14 * lmax;
-    // increases first, then decreases: the pivots stay as large as they can
-    for (int pass = 0; pass < 2; pass++)
-      for (int e = 0; e < m; e++) {
-        const double lam = es.eigenvalues()[e];
-        if (std::fabs(lam) <= floor || (lam > 0.0) != (pass == 0)) continue;
-        if (!ldlt.modify(dofs, es.eigenvectors().col(e).data(), lam)) return false;
-      }
-    return true;
-  }
-
-  /* Bring the factor to K's elements after an assembly: every element whose block moved by
-     more than track from the held one, and every new or vanished one, is replaced by rank-one
-     modifications. False when a factorisation is due instead. */
-  bool follow(double track)
-  {
-    const size_t n1 = held.size() / ELEM, n2 = elems.size() / ELEM;
-    std::vector<std::pair<size_t, size_t>> changed;    // (index in held or npos, in elems or npos)
-    const size_t none = SIZE_MAX;
-    size_t i = 0, j = 0;
-    while (i < n1 || j < n2) {
-      const double *h = i < n1 ? &held[ELEM * i] : nullptr;
-      const double *e = j < n2 ? &elems[ELEM * j] : nullptr;
-      if (h && (!e || element_less(h, e))) {
-        changed.emplace_back(i++, none);
-      } else if (e && (!h || element_less(e, h))) {
-        changed.emplace_back(none, j++);
-      } else {
-        double d = 0.0, m = 0.0;
-        for (int q = EL_H; q < ELEM; q++) {
-          d = std::max(d, std::fabs(e[q] - h[q]));
-          m = std::max(m, std::fabs(e[q]));
-        }
-        if (d > track || d > TRACK_REL * m) changed.emplace_back(i, j);
-        i++;
-        j++;
-      }
-    }
-    if (changed.empty()) return true;
-    const double budget = ldlt.factor_work();
-    ldlt.work = 0.0;
-    double dH[36];
-    bool ok = true, resize = false;
-    for (auto &[ih, ie] : changed) {
-      const double *h = ih != none ? &held[ELEM * ih] : nullptr;
-      const double *e = ie != none ? &elems[ELEM * ie] : nullptr;
-      for (int q = 0; q < 36; q++) dH[q] = (e ? e[EL_H + q] : 0.0) - (h ? h[EL_H + q] : 0.0);
-      const double *el = e ? e : h;
-      ok = ok && modify((int) el[EL_A], (int) el[EL_B], dH, 1.0);
-      if (ldlt.work > budget) return false;    // a factorisation is cheaper than what is left
-      if (h && e)
-        std::copy(e, e + ELEM, &held[ELEM * ih]);
-      else
-        resize = true;
-    }
-    if (!ok) return false;
-    if (resize) {    // new or vanished elements: hold the merge
-      std::vector<double> merged;
-      merged.reserve(elems.size());
-      i = j = 0;
-      while (i < n1 || j < n2) {
-        const double *h = i < n1 ? &held[ELEM * i] : nullptr;
-        const double *e = j < n2 ? &elems[ELEM * j] : nullptr;
-        if (h && (!e || element_less(h, e))) {
-          i++;    // vanished
-        } else if (e && (!h || element_less(e, h))) {
-          merged.insert(merged.end(), e, e + ELEM);
-          j++;
-        } else {
-          merged.insert(merged.end(), h, h + ELEM);
-          i++;
-          j++;
-        }
-      }
-      held.swap(merged);
-    }
-    return true;
-  }
-
-  // a removed beam: out of K (the block K holds) and out of the factor (the block it holds)
-  void remove(double tlo, double thi)
-  {
-    double key[ELEM] = {};
-    key[EL_TLO] = tlo;
-    key[EL_THI] = thi;
-    key[EL_KIND] = KIND_BEAM;
-    for (std::vector<double> *list : {&elems, &held}) {
-      const size_t n = list->size() / ELEM;
-      size_t lo = 0, hi = n;    // binary search for the key
-      while (lo < hi) {
-        const size_t mid = (lo + hi) / 2;
-        if (element_less(&(*list)[ELEM * mid], key))
-          lo = mid + 1;
-        else
-          hi = mid;
-      }
-      if (lo == n) continue;
-      double *el = &(*list)[ELEM * lo];
-      if (element_less(key, el)) continue;    // not there
-      if (list == (k_held ? &held : &elems)) add((int) el[EL_A], (int) el[EL_B], el + EL_H, -1.0);
-      if (list == &held && have_factor && !modify((int) el[EL_A], (int) el[EL_B], el + EL_H, -1.0))
-        have_factor = false;
-      std::fill(el + EL_H, el + ELEM, 0.0);
-    }
-  }
-
-  // CG on K du = rhs preconditioned with the factor; true once |residual| <= stop
-  bool pcg(const Eigen::VectorXd &rhs, Eigen::VectorXd &du, double stop, int maxit, int &nlinear)
-  {
-    du.setZero();
-    Eigen::VectorXd r = rhs, z = ldlt.solve(r), p = z;
-    double rz = r.dot(z);
-    for (int k = 0; k < maxit; k++) {
-      const Eigen::VectorXd Kp = K * p;
-      const double pKp = p.dot(Kp);
-      if (!(pKp > 0.0)) return false;
-      const double alpha = rz / pKp;
-      du += alpha * p;
-      r -= alpha * Kp;
-      nlinear++;
-      if (r.norm() <= stop) return true;
-      if (k + 1 == maxit) break;
-      z = ldlt.solve(r);
-      const double rz_new = r.dot(z);
-      p = z + (rz_new / rz) * p;
-      rz = rz_new;
-    }
-    return false;
-  }
-
-  /* solve with the present factor while CG converges within maxit iterations, else refactorise
-     and solve with the new factor. Returns 0, or 1 if the factorisation failed. */
-  int solve(const Eigen::VectorXd &rhs, Eigen::VectorXd &du, double stop, int maxit, int &nlinear,
-            int &nfactor)
-  {
-    if (have_factor && pcg(rhs, du, stop, maxit, nlinear)) return 0;
-    nfactor++;
-    if (!factor()) return 1;
-    // the factor is K's own now: solve with it directly. CG would stop at once on an
-    // indefinite K (a negative curvature p^T K p), and return no step at all (measured on
-    // in.well, packing seed 1, once the contacts' geometric stiffness is in K)
-    du = ldlt.solve(rhs);
-    return 0;
-  }
-
-  /* Levenberg-Marquardt: (K + mu diag(K)) du = rhs by a factorisation of its own, for when the
-     Newton step found no decrease (an indefinite tangent: beams bent or compressed past their
-     stability, contacts pressed hard). False unless the damped matrix is positive
-     definite. The factor then is not K's: the next assembly factorises anew. */
-  bool solve_damped(const Eigen::VectorXd &rhs, Eigen::VectorXd &du, double mu, double floor)
-  {
-    SpMat Kd = K;
-    for (int r = 0; r < Kd.rows(); r++) {
-      double &d = Kd.coeffRef(r, r);
-      d += mu * std::max(d, floor);
-    }
-    have_factor = false;
-    ldlt.factorize(Kd);
-    if (ldlt.info() != Eigen::Success || !(ldlt.vectorD().minCoeff() > 0.0)) return false;
-    du = ldlt.solve(rhs);
-    return du.allFinite();
-  }
-
-  /* K += sign x the block H of an element (mobile indices a, b); false if it lies outside the
-     pattern. The pattern is made of 3 x 3 node blocks, so the three columns of a node have the
-     same rows and one search per block finds all nine entries. */
-  bool add(int a, int b, const double *H, double sign)
-  {
-    double *v = K.valuePtr();
-    const int *outer = K.outerIndexPtr();
-    const int idx[2] = {a, b};
-    for (int A = 0; A < 2; A++)
-      for (int B = 0; B < 2; B++) {
-        if (idx[A] < 0 || idx[B] < 0) continue;
-        const int col = 3 * idx[B];
-        const long pos = find(3 * idx[A], col);
-        if (pos < 0) return false;
-        const long stride = outer[col + 1] - outer[col];
-        for (int q = 0; q < 3; q++)
-          for (int p = 0; p < 3; p++)
-            v[pos + q * stride + p] += sign * H[6 * (3 * A + p) + 3 * B + q];
-      }
-    return true;
-  }
-
-  // position of entry (row, col) in K's value array, -1 if not in the pattern
-  long find(int row, int col) const
-  {
-    const int *outer = K.outerIndexPtr();
-    const int *inner = K.innerIndexPtr();
-    const int *p = std::lower_bound(inner + outer[col], inner + outer[col + 1], row);
-    if (p == inner + outer[col + 1] || *p != row) return -1;
-    return p - inner;
-  }
-
-  void build_pattern(int n, const std::vector<double> &e, size_t nelem)
-  {
-    std::vector<Eigen::Triplet<double>> t;
-    t.reserve(9 * (n + 4 * nelem));
-    for (int a = 0; a < n; a++)
-      for (int p = 0; p < 3; p++)
-        for (int q = 0; q < 3; q++) t.emplace_back(3 * a + p, 3 * a + q, 0.0);
-    for (size_t k = 0; k < nelem; k++) {
-      const int a = (int) e[ELEM * k + EL_A], b = (int) e[ELEM * k + EL_B];
-      if (a < 0 || b < 0) continue;
-      for (int p = 0; p < 3; p++)
-        for (int q = 0; q < 3; q++) {
-          t.emplace_back(3 * a + p, 3 * b + q, 0.0);
-          t.emplace_back(3 * b + p, 3 * a + q, 0.0);
-        }
-    }
-    K.resize(3 * n, 3 * n);
-    K.setFromTriplets(t.begin(), t.end());
-    K.makeCompressed();
-    ldlt.analyzePattern(K);
-    have_pattern = true;
-    have_factor = false;
-  }
-
-  // fill K from the elements; false if an element lies outside the pattern
-  bool fill(int n, const std::vector<double> &e, size_t nelem, double reg)
-  {
-    double *v = K.valuePtr();
-    std::fill(v, v + K.nonZeros(), 0.0);
-    for (size_t k = 0; k < nelem; k++) {
-      const double *el = &e[ELEM * k];
-      if (!add((int) el[EL_A], (int) el[EL_B], el + EL_H, 1.0)) return false;
-    }
-    for (int r = 0; r < 3 * n; r++) v[find(r, r)] += reg;
-    return true;
-  }
-};
 
 /* ---------------------------------------------------------------------- */
 
@@ -490,7 +205,7 @@ FixHFRACRelax::FixHFRACRelax(LAMMPS *_lmp, int narg, char **arg) :
     fmt::print(logfp, "# step tag1 tag2 tau x y strain phi broken\n");
     fflush(logfp);
   }
-  if (method == NEWTON) solver = new Solver;
+  if (method == NEWTON) solver = new NewtonSolver;
   for (int k = 0; k < NTIMING; k++) {
     timing[k] = 0.0;
     ntiming[k] = 0;

@@ -19,6 +19,9 @@ FixStyle(hfrac/relax,FixHFRACRelax);
 #include <vector>
 
 namespace LAMMPS_NS {
+namespace HFRAC_NS {
+  class NewtonSolver;
+}
 
 class FixHFRACRelax : public Fix, public HFRAC_NS::Relaxer {
  public:
@@ -55,8 +58,7 @@ class FixHFRACRelax : public Fix, public HFRAC_NS::Relaxer {
 
   class BondHFRACBeam *beam;
   class PairHFRACContact *contact;
-  struct Solver;
-  Solver *solver;    // sparse factorisation state (rank 0), Eigen types hidden in the .cpp
+  HFRAC_NS::NewtonSolver *solver;    // the Newton linear algebra (rank 0; hfrac_newton.h)
 
   bool reneighbor_next;
   double fscale, lscale;            // typical breaking force and bond length: residual scales
