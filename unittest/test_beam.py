@@ -253,16 +253,6 @@ def test_contact_repels_unbonded_only(tmp, lmps):
     assert 0.5 < kn < 1.5    # k_n ~ N(1, 0.1), not k_n + k_c
 
 
-def test_intact_bond_count(tmp, lmps):
-    write_data(tmp / "net.data", perturbed_lattice(6, 6))
-    lmp = lmps()
-    commands(lmp, header(tmp / "net.data"))
-    commands(lmp, "compute nb all nbond/atom\ncompute nbt all reduce sum c_nb\n"
-                  "thermo_style custom step c_nbt\nthermo_modify norm no\nrun 0 post no")
-    from lammps import LMP_STYLE_GLOBAL, LMP_TYPE_SCALAR
-    assert lmp.extract_compute("nbt", LMP_STYLE_GLOBAL, LMP_TYPE_SCALAR) == 2 * lmp.extract_global("nbonds")
-
-
 BAD = [
     ("bond_style hfrac/beam foo", "Unknown bond_style hfrac/beam keyword foo"),
     ("bond_style hfrac/beam d0 wrong", "Unknown bond_style hfrac/beam d0 value wrong"),

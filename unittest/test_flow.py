@@ -34,9 +34,14 @@ def test_cubic_law(tmp):
 
 
 def test_mass_balance_while_fracturing(tmp):
+    # injected - outflow - matrix storage against the fracture volume of the discs' relaxed
+    # positions (not the one the solve accounted for, whose balance is the linear residual by
+    # construction): the coupling iteration to couple tol 1e-6 leaves the fracture volume off by
+    # about tol of itself, at most the step's largest term: below 1e-5 (measured 2.8e-8)
     r = verify.balance(str(tmp))
     assert r["broken"] >= 10, r    # the well fractures
-    assert r["max_step_error"] < 1e-8, r
+    assert r["max_geo_error"] < 1e-5, r
+    assert r["max_step_error"] < 1e-8, r    # and the linear solves reach their tolerance
 
 
 def test_coupling_closes_the_balance_with_the_geometry(tmp):
@@ -51,17 +56,17 @@ def test_coupling_closes_the_balance_with_the_geometry(tmp):
     assert r["max_step_error"] < 1e-8, r
     assert r["max_geo_error"] < 1e-5, r
     assert r["couple_solves"] > 0
-    s = verify.balance(str(tmp), name="staggered", couple="no")
+    s = verify.balance(str(tmp), name="staggered", couple="no", steps=40)    # fails at step 42
     assert s["couple_solves"] == 0
     assert s["max_geo_error"] > 1e-2, s
 
 
 @pytest.mark.parametrize("seed", [1, 2])
 def test_coupling_converges_where_the_staggered_scheme_fails(tmp, seed):
-    # in.well on packings 1 and 2: staggered, the wellbore pressure oscillates with a growing
-    # amplitude and a relaxation under the resulting forces fails (step 29 and 24); iterated,
-    # every step converges, in a few coupling solves per sequence (Newton steps: measured at
-    # most 4 on both; the plain fixed point diverges, the secant compliance alone needs 9-13)
+    # in.well on packings 1 and 2 (60 steps): staggered, the wellbore pressure oscillates with a
+    # growing amplitude and a relaxation under the resulting forces fails (steps 29 and 32);
+    # iterated, every step converges, in a few coupling solves per sequence (measured at most
+    # 4 and 5; the plain fixed point diverges, the secant compliance alone needs 9-13)
     r = verify.balance(str(tmp), seed=seed, name=f"coupled{seed}")
     assert r["couple_most"] <= 10, r["couple_most"]
     assert r["max_geo_error"] < 1e-5, r
@@ -75,6 +80,23 @@ def test_coupling_converges_where_the_staggered_scheme_fails(tmp, seed):
     assert longest <= 2, r["p_well"]
     with pytest.raises(RuntimeError, match="relaxation at step"):
         verify.balance(str(tmp), seed=seed, name=f"staggered{seed}", couple="no")
+
+
+def test_confined_well_holds_the_stress_while_fracturing(tmp):
+    # examples/flow/in.well_stress: confined by tractions of sxx 1e-3, syy 2e-3 (fix
+    # hfrac/confine), reached in the setup relaxation before injection: the sample average of
+    # the skeleton stress is the prescribed one to the strain (dead loads on the reference
+    # geometry, strain ~2e-3: 0.5 %); then the well fractures the confined rock over 30 steps
+    # without a loaded boundary disc coming loose (which would stop the run)
+    wd = tmp / "stress"
+    net, data = verify.packing(str(wd), 30.0, 30.0, 3, holes=[("circle", 15.0, 15.0, 2.0)])
+    text = f"variable data index {data}\nvariable steps index 30\n" + \
+        open(os.path.join(TOP, "examples", "flow", "in.well_stress")).read()
+    verify.run(str(wd), text)
+    rows = np.loadtxt(wd / "stress.txt", comments="#", ndmin=2)
+    assert rows[0, 2] == pytest.approx(1e-3, rel=5e-3) and rows[0, 3] == pytest.approx(2e-3, rel=5e-3)
+    assert rows[-1, 1] >= 10, rows[-1]
+    assert np.all(rows[:, 2] > 0) and np.all(rows[:, 3] > 0)    # still compressed
 
 
 def test_contrast_and_time_step_extremes(tmp):

@@ -87,8 +87,8 @@ def test_break_sequence_independent_of_ranks(tmp, rewind):
 
 
 def test_breaks_are_removed_and_become_contacts(tmp, lmps):
-    """After the run the bond count drops by the number of breaks, and compressed broken pairs
-    feel the contact force (special list updated)."""
+    """After the run the bond count drops by the number of breaks, on every atom too, and a
+    broken pair pressed together feels the contact (special list updated)."""
     data, net = small_sample(tmp)
     lmp = lmps()
     lmp.commands_string(uniaxial(data, tmp))
@@ -99,6 +99,35 @@ def test_breaks_are_removed_and_become_contacts(tmp, lmps):
     b = np.loadtxt(tmp / "breaks.txt", ndmin=2)
     assert len(b) == broken
     assert (b[:, 3] > 1.0).all()    # every removed beam exceeded eq. 3
+    # every atom's bond and 1-2 special lists lost the removed beams: counted by LAMMPS's own
+    # compute over the atoms, twice the bonds left (each bond once per end)
+    lmp.command("compute nb all nbond/atom")
+    lmp.command("compute nbt all reduce sum c_nb")
+    lmp.command("thermo_style custom step c_nbt epair")
+    lmp.command("thermo_modify norm no")
+    lmp.command("run 0 post no")
+    from lammps import LMP_STYLE_GLOBAL, LMP_TYPE_SCALAR
+    assert lmp.extract_compute("nbt", LMP_STYLE_GLOBAL, LMP_TYPE_SCALAR) == 2 * (len(net.bonds) - broken)
+    # a removed beam's two discs now feel the contact: pressed together by delta along their
+    # line, the pair energy rises by the contact law's (pair_coeff kc, onset w = 1e-3 d_c)
+    for fid in ("csv", "stopeq", "stop", "hist", "qs"):    # else its setup would relax the pair apart
+        lmp.command(f"unfix {fid}")
+    ids = lmp.numpy.extract_atom("id")
+    x = lmp.numpy.extract_atom("x")
+    r = lmp.numpy.extract_atom("radius")
+    ta, tb = int(b[0, 1]), int(b[0, 2])
+    ia, ib = np.flatnonzero(ids == ta)[0], np.flatnonzero(ids == tb)[0]
+    e0 = lmp.get_thermo("epair")
+    # contact distance: r_a + r_b, or the reference distance where the packing overlaps
+    dc = min(r[ia] + r[ib], np.linalg.norm(net.xy[ta - 1] - net.xy[tb - 1]))
+    u = (x[ib, :2] - x[ia, :2]) / np.linalg.norm(x[ib, :2] - x[ia, :2])
+    delta = 0.02
+    x[ib, :2] = x[ia, :2] + (dc - delta) * u
+    lmp.command("run 0 post no")
+    kc, w = 1.0, 1e-3 * dc
+    # (moving the disc changes its other contacts a little: 2e-6 of this here; without the
+    # contact, i.e. a stale special list, the change would be 0)
+    assert lmp.get_thermo("epair") - e0 == pytest.approx(kc * ((delta - w / 2) ** 2 / 2 + w * w / 24), rel=1e-4)
 
 
 def test_predictor_same_equilibria_fewer_iterations(tmp):
@@ -265,9 +294,11 @@ def test_fix_needs_beam_bond_style(tmp):
     assert "Fix hfrac/relax requires bond_style hfrac/beam" in err, err
 
 
-def confined(tmp, sxx, syy, seed=5, size=30.0, extra=""):
-    """A packing confined by fix hfrac/confine and relaxed, held only at the disc nearest its
-    centre (which removes the rigid-body modes); returns the printed RESULT values."""
+def confined(tmp, sxx, syy, seed=5, size=30.0, extra="", relax="break no symmetry roller y",
+             error=False):
+    """A packing confined by fix hfrac/confine and relaxed, held at the disc nearest its centre
+    and, in y, at the disc nearest a point 8 to its right (a roller: together they remove the
+    rigid-body modes); returns the printed RESULT values (error: the ERROR line instead)."""
     from hfrac.packing import write_triangles
     net = pack(size, size, seed=seed)
     write_data(tmp / "c.data", net)
@@ -280,9 +311,14 @@ run 0
 variable near atom v_d<=$(c_dmin)+1e-9
 group centre variable near
 group mobile subtract all centre
+variable d2 atom sqrt((x-{c + 8})^2+(y-{c})^2)
+compute dmin2 all reduce min v_d2
+run 0
+variable near2 atom v_d2<=$(c_dmin2)+1e-9
+group roller variable near2
 region everywhere block INF INF INF INF INF INF
 fix conf all hfrac/confine sxx {sxx} syy {syy} pores {tmp / 'c.data'}.triangles region everywhere {extra}
-fix qs mobile hfrac/relax tol 1e-10 break no
+fix qs mobile hfrac/relax tol 1e-10 {relax}
 compute s all stress/atom NULL virial
 compute sx all reduce sum c_s[1]
 compute sy all reduce sum c_s[2]
@@ -294,9 +330,22 @@ compute syi all reduce sum v_syin
 run 0
 print "RESULT $(c_sx/f_conf[3]) $(c_sy/f_conf[3]) $(c_sxi/{(hi - lo) ** 2}) $(c_syi/{(hi - lo) ** 2}) $(f_conf[4]) $(f_conf[5]) $(f_qs[4])"
 """
+    if error:
+        return lammps_error(text, tmp)
     p = run_lmp(text, tmp)
     line = [l for l in p.stdout.splitlines() if l.startswith("RESULT")][-1]
     return [float(v) for v in line.split()[1:]]
+
+
+def test_confinement_the_sample_cannot_hold(tmp):
+    # sxx = syy = 5e-3 exceeds what the boundary discs of packing 5 carry: beams there break
+    # and boundary discs come loose, held where they came loose, their tractions carried by
+    # that hold instead of the rock: a clear error, not a run that reports a stress
+    err = confined(tmp, 5e-3, 5e-3, relax="symmetry roller y maxiter 200", error=True)
+    assert "Fix hfrac/confine: 2 loaded boundary discs" in err and "cannot hold the confinement" in err, err
+    # the same sample holds 3e-3 while breaking is on (one beam breaks)
+    sx, sy, *_ = confined(tmp, 3e-3, 3e-3, relax="symmetry roller y maxiter 200")
+    assert sx == pytest.approx(-3e-3, rel=0.01) and sy == pytest.approx(-3e-3, rel=0.01)
 
 
 @pytest.mark.parametrize("seed", [5, 6])

@@ -189,7 +189,7 @@ run 1
             "error": abs(qout - exact) / exact, "in_out": abs(qin - qout) / exact}
 
 
-def balance(out, steps=30, np_=1, seed=3, name="balance", tol=1e-12, dt=1.0, timeout=None,
+def balance(out, steps=60, np_=1, seed=3, name="balance", tol=1e-12, dt=1.0, timeout=None,
             couple="1e-6 50"):
     """The fracturing wellbore of in.well (fracture storage on): injected - outflow = matrix +
     fracture storage in every step, relative to the largest term of the step: with the volume

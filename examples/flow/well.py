@@ -2,7 +2,7 @@
 """Run examples/flow/in.well (the fracturing wellbore) and draw well.png: the pore pressure
 with the broken bonds at the last step, and the wellbore pressure and broken bonds against time.
 
-  ./hfrac python examples/flow/well.py [--out DIR] [--steps 30]
+  ./hfrac python examples/flow/well.py [--out DIR] [--steps 60] [--png FILE (default DIR/well.png)]
 """
 import argparse
 import os
@@ -18,7 +18,8 @@ import verify  # noqa: E402
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--out", default=os.path.join(os.getcwd(), "well"))
-    ap.add_argument("--steps", type=int, default=30)
+    ap.add_argument("--steps", type=int, default=60)
+    ap.add_argument("--png", default=None)
     a = ap.parse_args(argv)
     out = os.path.abspath(a.out)
     r = verify.balance(os.path.dirname(out), steps=a.steps, name=os.path.basename(out))
@@ -51,9 +52,9 @@ def main(argv=None):
     ax2.set_ylabel("broken bonds", color="r")
     ax[1].set_title(f"mass-balance error per step <= {r['max_step_error']:.1e}")
     fig.tight_layout()
-    fig.savefig(os.path.join(out, "well.png"), dpi=110)
+    fig.savefig(a.png or os.path.join(out, "well.png"), dpi=110)
     print(f"{r['broken']} broken bonds, wellbore pressure up to {r['p_well_max']:.3g}, "
-          f"mass-balance error <= {r['max_step_error']:.2g}; {out}/well.png")
+          f"mass-balance error <= {r['max_step_error']:.2g}; {a.png or os.path.join(out, 'well.png')}")
 
 
 if __name__ == "__main__":

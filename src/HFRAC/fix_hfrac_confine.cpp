@@ -18,7 +18,9 @@
 #include "domain.h"
 #include "error.h"
 #include "hfrac_pore_lattice.h"
+#include "modify.h"
 #include "region.h"
+#include "update.h"
 
 #include <algorithm>
 #include <cmath>
@@ -165,6 +167,38 @@ void FixHFRACConfine::post_force(int)
     f[i][0] += force_by_tag[2 * t];
     f[i][1] += force_by_tag[2 * t + 1];
   }
+}
+
+/* A loaded disc in a loose piece (no beam path to a held disc: fix hfrac/relax holds it where
+   it came loose) has its traction carried by that hold, not by the rock: the sample no longer
+   holds the confinement there (a boundary crushed off under the tractions, or a fracture
+   through to the loaded boundary). Checked after every relaxation that reached tol. */
+bool FixHFRACConfine::relaxed(int)
+{
+  HFRAC_NS::Relaxer *relaxer = nullptr;
+  for (auto *ifix : modify->get_fix_list())
+    if ((relaxer = dynamic_cast<HFRAC_NS::Relaxer *>(ifix))) break;
+  if (!relaxer) return false;
+  const tagint ntag = force_by_tag.size() / 2 - 1;
+  int nmine = 0, nall;
+  tagint first = MAXTAGINT, first_all;    // the lowest tag among them
+  for (int i = 0; i < atom->nlocal; i++) {
+    const tagint t = atom->tag[i];
+    if (t > ntag || !(atom->mask[i] & groupbit)) continue;
+    if (force_by_tag[2 * t] == 0.0 && force_by_tag[2 * t + 1] == 0.0) continue;
+    if (!relaxer->is_loose(t)) continue;
+    first = std::min(first, t);
+    nmine++;
+  }
+  MPI_Allreduce(&nmine, &nall, 1, MPI_INT, MPI_SUM, world);
+  MPI_Allreduce(&first, &first_all, 1, MPI_LMP_TAGINT, MPI_MIN, world);
+  if (nall > 0)
+    error->all(FLERR,
+               "Fix hfrac/confine: {} loaded boundary discs (the first atom {}) came loose from "
+               "the held network at step {}: the sample cannot hold the confinement sxx {} syy "
+               "{} sxy {} there (see doc)",
+               nall, first_all, update->ntimestep, sxx, syy, sxy);
+  return false;
 }
 
 double FixHFRACConfine::compute_vector(int n)

@@ -13,13 +13,14 @@ FixStyle(hfrac/confine,FixHFRACConfine);
 #define LMP_FIX_HFRAC_CONFINE_H
 
 #include "fix.h"
+#include "hfrac_listener.h"
 
 #include <string>
 #include <vector>
 
 namespace LAMMPS_NS {
 
-class FixHFRACConfine : public Fix {
+class FixHFRACConfine : public Fix, public HFRAC_NS::RelaxListener {
  public:
   FixHFRACConfine(class LAMMPS *, int, char **);
   int setmask() override;
@@ -27,6 +28,8 @@ class FixHFRACConfine : public Fix {
   void setup(int) override;
   void post_force(int) override;
   double compute_vector(int) override;
+  void beam_removed(tagint, tagint) override {}
+  bool relaxed(int k) override;
 
  protected:
   double sxx, syy, sxy;    // far-field stress, compression positive

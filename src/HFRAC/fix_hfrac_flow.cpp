@@ -54,6 +54,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <map>
 #include <tuple>
 
 using namespace LAMMPS_NS;
@@ -83,6 +84,7 @@ static constexpr int MAX_REFINE = 50;
 // a node's secant compliance is updated only where its pressure moved by more than this
 // fraction of the largest pressure (else the quotient is rounding)
 static constexpr double SECANT_DP = 1e-9;
+static constexpr int MAX_BACK = 4;    // backtracking halvings of a coupling trial in a row
 
 /* ---------------------------------------------------------------------- */
 
@@ -603,6 +605,13 @@ void FixHFRACFlow::make_throats()
   for (auto &b : bnds)
     if (!b.fixed) b.node = nnodes++;
   std::vector<int> bnd_edges(bnds.size(), 0);
+  struct Outer {
+    tagint u, v;
+    int r;         // the boundary it belongs to, or -1: closed
+    int throat;    // its throat
+    double mx;     // x of its midpoint
+  };
+  std::vector<Outer> outer;    // the edges that border one pore
 
   throats.clear();
   for (size_t k = 0; k < edges.size();) {
@@ -625,10 +634,12 @@ void FixHFRACFlow::make_throats()
     } else {
       th.b = NOFLOW;
       const double mx = geom.x[th.ti] + 0.5 * ex, my = geom.y[th.ti] + 0.5 * ey;
+      outer.push_back({th.ti, th.tj, -1, (int) throats.size(), mx});
       for (size_t r = 0; r < bnds.size(); r++)
         if (regions[r]->match(mx, my, 0.0)) {
           th.b = bnds[r].fixed ? FIXED - (int) r : bnds[r].node;
           bnd_edges[r]++;
+          outer.back().r = r;
           break;
         }
     }
@@ -643,6 +654,65 @@ void FixHFRACFlow::make_throats()
       error->all(FLERR,
                  "Fix hfrac/flow boundary region {} contains no boundary edge of the lattice",
                  bnds[r].region);
+
+  // A rate boundary is a wellbore: it takes every hole of the lattice (a loop of boundary edges
+  // other than the outer one) that its region reaches, whole. A hole's loop can reach beyond
+  // the drilled circle where triangles are missing next to it: in.well's region of radius 3
+  // once left one of the 17 wall edges of its hole closed on packing seed 3, and 6 and 11 of 25
+  // and 30 on seeds 7 and 10 with radius 4. The outer loop (the one with the rightmost edge) is
+  // left as the region selects it (an inflow on part of the outer boundary).
+  {
+    std::map<tagint, std::vector<int>> at;    // boundary edges at each disc
+    for (size_t e = 0; e < outer.size(); e++) {
+      at[outer[e].u].push_back(e);
+      at[outer[e].v].push_back(e);
+    }
+    std::vector<int> loop(outer.size(), -1);
+    int nloop = 0;
+    for (size_t e0 = 0; e0 < outer.size(); e0++) {
+      if (loop[e0] >= 0) continue;
+      std::vector<int> stack = {(int) e0};
+      loop[e0] = nloop;
+      while (!stack.empty()) {
+        const int e = stack.back();
+        stack.pop_back();
+        for (tagint t : {outer[e].u, outer[e].v})
+          for (int e2 : at[t])
+            if (loop[e2] < 0) {
+              loop[e2] = nloop;
+              stack.push_back(e2);
+            }
+      }
+      nloop++;
+    }
+    int outermost = -1;
+    double xmax = -INFINITY;
+    for (size_t e = 0; e < outer.size(); e++)
+      if (outer[e].mx > xmax) {
+        xmax = outer[e].mx;
+        outermost = loop[e];
+      }
+    for (size_t r = 0; r < bnds.size(); r++) {
+      if (bnds[r].fixed) continue;
+      std::vector<char> reached(nloop, 0);
+      for (size_t e = 0; e < outer.size(); e++)
+        if (outer[e].r == (int) r && loop[e] != outermost) reached[loop[e]] = 1;
+      int added = 0;
+      for (size_t e = 0; e < outer.size(); e++)
+        if (reached[loop[e]] && outer[e].r != (int) r) {
+          if (outer[e].r >= 0) bnd_edges[outer[e].r]--;
+          outer[e].r = r;
+          throats[outer[e].throat].b = bnds[r].node;
+          bnd_edges[r]++;
+          added++;
+        }
+      if (added && comm->me == 0)
+        utils::logmesg(lmp,
+                       "fix hfrac/flow: boundary {} takes the whole of the holes its region "
+                       "reaches: {} edges beyond the region added\n",
+                       bnds[r].region, added);
+    }
+  }
 
   node_throat_ptr.assign(nnodes + 1, 0);
   for (auto &th : throats) {
@@ -854,15 +924,43 @@ bool FixHFRACFlow::relaxed(int k)
     couple_done = true;
     return dp > 0.0;    // relax once more under the last pressures (unless they are unchanged)
   }
-  if (k + 1 >= couple_max)
-    error->all(FLERR,
-               "Fix hfrac/flow: the coupling with the relaxation did not converge at step {}: "
-               "after {} solves the pressures changed by {:.3g} and the apertures by {:.3g} of "
-               "their largest values (couple tol {:.3g}; below about fix hfrac/relax's tol the "
-               "changes stop falling; see doc: Coupling)",
-               update->ntimestep, k + 1, dp, db, couple_tol);
+  // Backtracking on the merit (the coupled residual at the state the relaxation reached): a
+  // trial whose merit is above that of the last accepted state is replaced by one halfway
+  // back to it (at most MAX_BACK times in a row). Measured on in.well, packing seed 3 at 4
+  // times its injection rate: without it a crack that opens (its volume drawn from the matrix,
+  // the pressure falls) and closes (the pressure rises again) cycles over four states.
+  const double merit = entry_merit;
+  if (k == 0) {
+    acc_valid = false;
+    nback = 0;
+  }
+  if (acc_valid && merit > acc_merit && nback < MAX_BACK) {
+    nback++;
+    back_lambda *= 0.5;
+    for (int n = 0; n < nnodes; n++) p[n] = acc_x[n] + back_lambda * trial_step[n];
+    if (k + 1 >= couple_max) couple_error(k, dp, db);
+    return true;
+  }
+  acc_valid = true;
+  acc_merit = merit;
+  acc_x = p_prev;
+  nback = 0;
+  back_lambda = 1.0;
+  if (k + 1 >= couple_max) couple_error(k, dp, db);
   if (couple_newton) newton_step(p_prev);
+  trial_step.resize(nnodes);
+  for (int n = 0; n < nnodes; n++) trial_step[n] = p[n] - acc_x[n];
   return true;
+}
+
+void FixHFRACFlow::couple_error(int k, double dp, double db)
+{
+  error->all(FLERR,
+             "Fix hfrac/flow: the coupling with the relaxation did not converge at step {}: "
+             "after {} solves the pressures changed by {:.3g} and the apertures by {:.3g} of "
+             "their largest values (couple tol {:.3g}; below about fix hfrac/relax's tol the "
+             "changes stop falling; see doc: Coupling)",
+             update->ntimestep, k + 1, dp, db, couple_tol);
 }
 
 /* ----------------------------------------------------------------------
@@ -1138,6 +1236,17 @@ void FixHFRACFlow::solve()
   for (int n = 0; n < nnodes; n++)
     if (!(diag[n] > 0.0))
       error->all(FLERR, "Fix hfrac/flow: node {} has no storage and no conductance", n);
+  // the residual of the coupled equations at the entry state (pressures p = p_used, the
+  // geometry in equilibrium with them; beta drops out there), scaled: the merit of the
+  // coupling iteration (relaxed)
+  {
+    std::vector<double> src0(nnodes), r0(nnodes);
+    for (int n = 0; n < nnodes; n++) src0[n] = Q[n] - (vf[n] - vf_start[n]) / dt;
+    exact_residual(T, src0, r0);
+    entry_merit = 0.0;
+    for (int n = 0; n < nnodes; n++) entry_merit += r0[n] * r0[n] / diag[n];
+    entry_merit = std::sqrt(entry_merit);
+  }
 
   // my rows, scaled to unit diagonal: D^-1/2 A D^-1/2 y = D^-1/2 b, p = D^-1/2 y
   const int nrow = iupper - ilower + 1;

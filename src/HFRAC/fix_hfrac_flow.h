@@ -99,6 +99,13 @@ class FixHFRACFlow : public Fix, public HFRAC_NS::RelaxListener {
   std::vector<double> open_dir;     // per throat: opening direction (0 0: closed)
   bigint newton_krylov;             // GMRES iterations of the Newton steps in this run
   void newton_step(const std::vector<double> &x);
+  // backtracking of the coupling iteration: merit of the last solve's entry state, the last
+  // accepted state and its merit, the step from it and the fraction of it now tried
+  double entry_merit = 0.0, acc_merit = 0.0, back_lambda = 1.0;
+  bool acc_valid = false;
+  int nback = 0;
+  std::vector<double> acc_x, trial_step;
+  void couple_error(int k, double dp, double db);
   double couple_change;    // largest relative change of the last coupling solve
   int step_couple;         // coupling solves in this step
   bigint ncouple;          // and in the run

@@ -521,18 +521,32 @@ int FixHFRACRelax::relax()
   if (unbalanced) {
     const std::string cause = stalled ? "no Newton or damped step lowers the residual"
                                       : fmt::format("maxiter {} reached", maxiter);
+    // what holds the worst disc: its beams left, and the load other fixes put on it (a disc
+    // with few beams under a large dead load, fluid pressure or a confining traction, is the
+    // usual cause: a load the network there cannot carry)
+    double info[2] = {0.0, 0.0}, all[2];
+    const int iw = atom->map(worst_tag);
+    if (iw >= 0 && iw < atom->nlocal && 3 * iw + 1 < (int) fint.size()) {
+      info[0] = atom->nspecial[iw][0];
+      info[1] =
+          std::hypot(atom->f[iw][0] - fint[3 * iw], atom->f[iw][1] - fint[3 * iw + 1]) / fscale;
+    }
+    MPI_Allreduce(info, all, 2, MPI_DOUBLE, MPI_MAX, world);
+    const std::string where = fmt::format(
+        "largest on atom {}: {} beams left, external load {:.3g} f_ref{}", worst_tag, (int) all[0],
+        all[1], step_breaks ? fmt::format(", after {} beams broke in this step", step_breaks) : "");
     if (unconverged_error)
       error->all(FLERR, Error::NOLASTLINE,
                  "Fix hfrac/relax: relaxation at step {} stopped at residual {:.3g} > tol {:.3g} "
-                 "after {} iterations ({}; largest on atom {}); no beam is removed from a state "
-                 "out of equilibrium (see doc: unconverged)",
-                 update->ntimestep, last_residual, tol, it, cause, worst_tag);
+                 "after {} iterations ({}; {}); no beam is removed from a state out of "
+                 "equilibrium (see doc: unconverged)",
+                 update->ntimestep, last_residual, tol, it, cause, where);
     nunbalanced++;
     if (comm->me == 0)
       error->warning(FLERR,
                      "Fix hfrac/relax stopped at residual {:.3g} > tol {:.3g} after {} "
-                     "iterations ({}; step {}, largest on atom {}); no beam removed from it",
-                     last_residual, tol, it, cause, update->ntimestep, worst_tag);
+                     "iterations ({}; step {}, {}); no beam removed from it",
+                     last_residual, tol, it, cause, update->ntimestep, where);
   }
   return it;
 }
@@ -819,6 +833,11 @@ int FixHFRACRelax::relax_newton()
   int assemble = solver->have_pattern ? 0 : 1;
   MPI_Bcast(&assemble, 1, MPI_INT, 0, world);    // the matrix lives on rank 0
   int nslow = 0;                                 // iterations that reduced resid by < 10x
+  // once a damped step was taken by the potential, every later step of this relaxation is
+  // judged by it too: alternating merits cycled (measured: in.well on packing seed 3 at 10 x
+  // its rate, a Newton step lowering |F|^2 and a damped one lowering Pi in turn, 400
+  // iterations at residual 0.8)
+  bool energy_mode = false;
   for (; it < maxiter && resid > tol; it++) {
     // residual forces and torques, and the stiffness elements, on rank 0
     res_loc.clear();
@@ -926,7 +945,8 @@ int FixHFRACRelax::relax_newton()
     double fdu = 0.0;
     if (me == 0) fdu = rhs.dot(du);
     MPI_Bcast(&fdu, 1, MPI_DOUBLE, 0, world);
-    int accepted = line_search(duvec, resid, fdu > 0.0 ? NHALF : NHALF_ASCENT, assemble);
+    int accepted =
+        line_search(duvec, resid, fdu > 0.0 ? NHALF : NHALF_ASCENT, assemble, energy_mode);
     for (double mu = MU0; !accepted && mu <= MU_MAX; mu *= 10.0) {
       int ok = 0;
       if (me == 0) {
@@ -939,6 +959,7 @@ int FixHFRACRelax::relax_newton()
       MPI_Bcast(duvec.data(), 3 * nmobile, MPI_DOUBLE, 0, world);
       accepted = line_search(duvec, resid, NHALF_DAMPED, assemble, true);
       ndamped++;
+      if (accepted) energy_mode = true;
     }
     if (!accepted) {
       stalled = true;

@@ -48,6 +48,10 @@ class FixHFRACRelax : public Fix, public HFRAC_NS::Relaxer {
   // .cpp); the energies are left in the styles for LAMMPS's output, not reduced here
   void energy_force(int vflag, bool final = false);
   bool linear_response(const std::vector<double> &f, std::vector<double> &du) override;
+  bool is_loose(tagint tag) const override
+  {
+    return tag >= 0 && tag < (tagint) loose.size() && loose[tag];
+  }
 
  protected:
   enum { NEWTON, FIRE, CG };

@@ -36,6 +36,9 @@ namespace HFRAC_NS {
    public:
     virtual ~Relaxer() noexcept(false) = default;
     virtual bool linear_response(const std::vector<double> &f, std::vector<double> &du) = 0;
+    // true if the disc with this tag is in a loose piece (no beam path to a held disc), held
+    // where it came loose; the same on every rank
+    virtual bool is_loose(tagint tag) const = 0;
   };
 
 }    // namespace HFRAC_NS
