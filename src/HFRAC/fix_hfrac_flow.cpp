@@ -38,6 +38,7 @@
 #include "domain.h"
 #include "error.h"
 #include "force.h"
+#include "hfrac_lattice_geometry.h"
 #include "hfrac_linear.h"
 #include "hfrac_pore_lattice.h"
 #include "hfrac_reference.h"
@@ -428,9 +429,10 @@ void FixHFRACFlow::build_lattice()
     double bx, by, cx, cy;
     geom.delta(t[0], t[1], bx, by);
     geom.delta(t[0], t[2], cx, cy);
-    const double D = 2.0 * (bx * cy - by * cx);
-    pore_cx[k] = geom.x[t[0]] + (cy * (bx * bx + by * by) - by * (cx * cx + cy * cy)) / D;
-    pore_cy[k] = geom.y[t[0]] + (bx * (cx * cx + cy * cy) - cx * (bx * bx + by * by)) / D;
+    double ox, oy;
+    circumcentre(bx, by, cx, cy, ox, oy);
+    pore_cx[k] = geom.x[t[0]] + ox;
+    pore_cy[k] = geom.y[t[0]] + oy;
   }
 
   make_throats();
@@ -572,28 +574,17 @@ void FixHFRACFlow::make_throats()
   });
 
   // signed distance from the circumcentre of pore k to the line of its edge (u, v), positive
-  // towards the pore
+  // towards the pore (hfrac_lattice_geometry.h)
   auto circ_distance = [&](int k, tagint u, tagint v) {
     auto &t = pore_atoms[k];
     double px[3], py[3];
     for (int m = 0; m < 3; m++) geom.delta(t[0], t[m], px[m], py[m]);
-    const double bx = px[1], by = py[1], cx = px[2], cy = py[2];
-    const double D = 2.0 * (bx * cy - by * cx);
-    const double ox = (cy * (bx * bx + by * by) - by * (cx * cx + cy * cy)) / D;
-    const double oy = (bx * (cx * cx + cy * cy) - cx * (bx * bx + by * by)) / D;
-    int iu = 0, iv = 0, iw = 0;
+    int iu = 0, iv = 0;
     for (int m = 0; m < 3; m++) {
       if (t[m] == u) iu = m;
       if (t[m] == v) iv = m;
     }
-    iw = 3 - iu - iv;
-    const double ex = px[iv] - px[iu], ey = py[iv] - py[iu], w = std::sqrt(ex * ex + ey * ey);
-    double nx = -ey / w, ny = ex / w;
-    if (nx * (px[iw] - px[iu]) + ny * (py[iw] - py[iu]) < 0.0) {
-      nx = -nx;
-      ny = -ny;
-    }
-    return nx * (ox - px[iu]) + ny * (oy - py[iu]);
+    return node_edge_distance(px, py, iu, iv);
   };
 
   std::vector<Region *> regions;
@@ -767,33 +758,16 @@ void FixHFRACFlow::gradient_samples()
   for (tagint t = 1; t <= ntag; t++) {
     const int lo = sample_ptr[t], hi = sample_ptr[t + 1];
     if (hi == lo) continue;
-    // least-squares plane p = a + g . (x - x_disc); it needs samples spread in both directions
-    // (centred second moments within a factor 100), otherwise the gradient is taken along the
-    // direction of spread only, and with a single sample it is zero
-    const int ns = hi - lo;
-    Eigen::Vector2d mean = Eigen::Vector2d::Zero();
+    // least-squares plane through the disc's samples (hfrac_lattice_geometry.h)
+    std::vector<std::array<double, 2>> d;
+    std::vector<std::array<double, 3>> w;
     for (int k = lo; k < hi; k++) {
-      mean += Eigen::Vector2d(all[k].dx, all[k].dy) / ns;
+      d.push_back({all[k].dx, all[k].dy});
       sample_node[k] = all[k].node;
     }
-    Eigen::Matrix2d C = Eigen::Matrix2d::Zero();
-    for (int k = lo; k < hi; k++) {
-      const Eigen::Vector2d d = Eigen::Vector2d(all[k].dx, all[k].dy) - mean;
-      C += d * d.transpose();
-    }
-    Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> es(C);
-    const Eigen::Vector2d ev = es.eigenvalues();
-    Eigen::Matrix2d Cpinv = Eigen::Matrix2d::Zero();
-    for (int e = 0; e < 2; e++)
-      if (ev[e] > 1e-2 * ev[1] && ev[e] > 0.0)
-        Cpinv += es.eigenvectors().col(e) * es.eigenvectors().col(e).transpose() / ev[e];
-    // centred fit: g = C^+ sum (d_k - mean) p_k; value at the disc a = mean p - g . mean
-    for (int k = lo; k < hi; k++) {
-      const Eigen::Vector2d g = Cpinv * (Eigen::Vector2d(all[k].dx, all[k].dy) - mean);
-      sample_w[3 * k] = 1.0 / ns - g.dot(mean);
-      sample_w[3 * k + 1] = g[0];
-      sample_w[3 * k + 2] = g[1];
-    }
+    plane_fit_weights(d, w);
+    for (int k = lo; k < hi; k++)
+      for (int c = 0; c < 3; c++) sample_w[3 * k + c] = w[k - lo][c];
   }
 }
 
