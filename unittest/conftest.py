@@ -12,29 +12,15 @@ sys.path.insert(0, os.path.join(TOP, "python"))
 from lammps import lammps  # noqa: E402
 
 from hfrac import run  # noqa: E402
-
-BOND_COEFF = "bond_coeff * kn 1.0 0.1 ratio 0.2 epsc 0.003 0.0003 phic 0.005 0.0005 Phi 0.5 seed 4242"
+from hfrac.run import BOND_COEFF, header as run_header  # noqa: E402
 
 
 def header(data, newton="on", boundary="f f p", bond_style="hfrac/beam", kc=1.0,
            bond_coeff=BOND_COEFF):
-    """Input lines that read a 2D disc network with the HFRAC styles."""
-    return f"""
-dimension 2
-units lj
-atom_style bpm/sphere
-boundary {boundary}
-newton on {newton}
-comm_modify vel yes
-special_bonds lj 0 1 1 coul 1 1 1
-bond_style {bond_style}
-pair_style hfrac/contact
-read_data {data}
-pair_coeff * * {kc}
-{bond_coeff}
-thermo_style custom step pe ebond epair
-thermo_modify norm no
-"""
+    """Input lines that read a 2D disc network with the HFRAC styles (newton pair on, bond
+    newton), energies unnormalised in the thermo output."""
+    return "\n" + run_header(data, f"on {newton}", boundary, bond_style, kc, bond_coeff) + \
+        "thermo_style custom step pe ebond epair\nthermo_modify norm no\n"
 
 
 def new_lmp():

@@ -22,26 +22,12 @@ sys.path.insert(0, os.path.join(TOP, "python"))
 
 from hfrac import triangular_lattice, write_data  # noqa: E402
 from hfrac.packing import pack, write_triangles  # noqa: E402
-from hfrac.run import lmp  # noqa: E402
-
-BOND_COEFF = ("bond_coeff * kn 1.0 0.1 ratio 0.2 epsc 0.003 0.0003 phic 0.005 0.0005 Phi 0.5 "
-              "seed 4242")
+from hfrac.run import header as run_header, lmp  # noqa: E402
 
 
 def header(data, newton="on on"):
-    return f"""dimension 2
-units lj
-atom_style bpm/sphere
-boundary f f p
-newton {newton}
-comm_modify vel yes cutoff 4.5
-special_bonds lj 0 1 1 coul 1 1 1
-bond_style hfrac/beam
-pair_style hfrac/contact
-read_data {data}
-pair_coeff * * 1.0
-{BOND_COEFF}
-"""
+    """The disc-network header of the flow cases (ghost cutoff 4.5: broken bonds stay in reach)."""
+    return run_header(data, newton, cutoff=4.5)
 
 
 def run(workdir, text, np_=1, timeout=None):

@@ -38,7 +38,7 @@ def run(args):
            "de": args.de, "steps": args.steps, "tol": args.tol, "method": args.method,
            "compress": args.compression, "out": args.out, "potdir": os.path.join(TOP, "potentials"),
            "pot": args.pot, "maxiter": args.maxiter, "rewind": args.rewind,
-           "unconverged": args.unconverged}
+           "unconverged": args.unconverged, "loose": args.loose}
     cmd = sum((["-var", k, str(v)] for k, v in var.items()), [])
     log = os.path.join(args.out, "log.lammps")
     t0 = time.perf_counter()
@@ -70,7 +70,9 @@ def analyse(args, wall):
            "method": args.method, "compression_in_eq3": args.compression, "ranks": args.np,
            "pot": args.pot, "maxiter": args.maxiter, "rewind": args.rewind,
            "unconverged": args.unconverged, "unconverged_relaxations": unconverged(args.out),
-           "first_unconverged_step": first_unconverged(s, args.tol)}
+           "first_unconverged_step": first_unconverged(s, args.tol),
+           "loose_max": args.loose, "loose_at_end": int(s[-1, 9]) if s.shape[1] > 9 else None,
+           "discs": discs(args.out)}
     with open(os.path.join(args.out, "uniaxial.json"), "w") as f:
         json.dump(res, f, indent=1)
     return res, s, ip
@@ -80,6 +82,14 @@ def first_unconverged(s, tol):
     """The first load step that ended above the tolerance (None: none did)."""
     bad = s[s[:, 7] > tol]
     return int(bad[0, 0]) if len(bad) else None
+
+
+def discs(out):
+    """The number of discs (from the log)."""
+    for line in open(os.path.join(out, "log.lammps")):
+        if line.strip().endswith(" atoms") and line.strip().split()[0].isdigit():
+            return int(line.split()[0])
+    return None
 
 
 def unconverged(out):
@@ -169,6 +179,9 @@ def main(argv=None):
     ap.add_argument("--unconverged", default=None,
                     help="error or continue: a relaxation above tol stops the run, or ends it "
                          "after that load step (default error; compression continue)")
+    ap.add_argument("--loose", type=float, default=0.1,
+                    help="end once more than this fraction of the discs is in loose pieces "
+                         "(held where they came loose; default 0.1)")
     ap.add_argument("--np", type=int, default=1)
     ap.add_argument("--no-plots", action="store_true")
     ap.add_argument("--out", default=os.path.join(HERE, "out"))
