@@ -23,6 +23,7 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 TOP = os.path.dirname(HERE)
 sys.path.insert(0, os.path.join(TOP, "python"))
 from hfrac import run as hrun  # noqa: E402
+from hfrac.run import markdown_table  # noqa: E402
 from hfrac.packing import main as packing_main  # noqa: E402
 
 OUT = os.path.join(HERE, "out", "coupling")
@@ -34,11 +35,7 @@ SEEDS = [3, 5, 6]
 
 
 def table(rows, cols):
-    lines = ["| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)]
-    for r in rows:
-        lines.append("| " + " | ".join(f"{r[c]:.3g}" if isinstance(r[c], float) else str(r[c])
-                                       for c in cols) + " |")
-    return "\n".join(lines)
+    return markdown_table(rows, cols, 3)
 
 
 def packing(seed):

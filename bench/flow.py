@@ -27,17 +27,14 @@ sys.path.insert(0, os.path.join(TOP, "python"))
 import verify  # noqa: E402
 from hfrac import Network, write_data  # noqa: E402
 from hfrac.packing import write_triangles  # noqa: E402
+from hfrac.run import markdown_table  # noqa: E402
 
 OUT = os.path.join(HERE, "out", "flow")
 RESULTS = os.path.join(HERE, "results")
 
 
 def table(rows, cols):
-    lines = ["| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)]
-    for r in rows:
-        lines.append("| " + " | ".join(f"{r[c]:.4g}" if isinstance(r[c], float) else str(r[c])
-                                       for c in cols) + " |")
-    return "\n".join(lines)
+    return markdown_table(rows, cols, 4)
 
 
 def flow_times(log):

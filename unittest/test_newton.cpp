@@ -79,6 +79,14 @@ Eigen::VectorXd random_rhs(int n, std::mt19937 &rng)
   return r;
 }
 
+// a solver holding the case's elements: pattern built, K filled
+void load(NewtonSolver &s, const Case &c)
+{
+  s.elems = c.elems;
+  s.build_pattern(c.nmobile, s.elems, c.nel());
+  ASSERT_TRUE(s.fill(c.nmobile, s.elems, c.nel(), REG));
+}
+
 double rel_diff(const Eigen::VectorXd &a, const Eigen::VectorXd &b)
 {
   return (a - b).norm() / b.norm();
@@ -91,9 +99,7 @@ TEST(NewtonSolver, SolveMatchesDense)
   std::mt19937 rng(1);
   Case c(6, 5, rng);
   NewtonSolver s;
-  s.elems = c.elems;
-  s.build_pattern(c.nmobile, s.elems, c.nel());
-  ASSERT_TRUE(s.fill(c.nmobile, s.elems, c.nel(), REG));
+  load(s, c);
   const Eigen::VectorXd rhs = random_rhs(3 * c.nmobile, rng);
   Eigen::VectorXd du;
   int nlin = 0, nfac = 0;
@@ -114,9 +120,7 @@ TEST(NewtonSolver, FactorFollowsChangedElements)
   std::mt19937 rng(2);
   Case c(6, 5, rng);
   NewtonSolver s;
-  s.elems = c.elems;
-  s.build_pattern(c.nmobile, s.elems, c.nel());
-  s.fill(c.nmobile, s.elems, c.nel(), REG);
+  load(s, c);
   ASSERT_TRUE(s.factor());
   // change a few blocks by more than the threshold, one by less
   std::vector<double> e2 = c.elems;
@@ -143,9 +147,7 @@ TEST(NewtonSolver, RemovedBeamLeavesMatrixAndFactor)
   std::mt19937 rng(3);
   Case c(5, 5, rng);
   NewtonSolver s;
-  s.elems = c.elems;
-  s.build_pattern(c.nmobile, s.elems, c.nel());
-  s.fill(c.nmobile, s.elems, c.nel(), REG);
+  load(s, c);
   ASSERT_TRUE(s.factor());
   // remove the element between tags 7 and 8 (both mobile)
   std::vector<double> e2;
@@ -175,9 +177,7 @@ TEST(NewtonSolver, DampedSolveNeedsPositiveDefinite)
   double *h = &c.elems[ELEM * 5 + EL_H];
   for (int p = 0; p < 6; p++) h[6 * p + p] -= 60.0;
   NewtonSolver s;
-  s.elems = c.elems;
-  s.build_pattern(c.nmobile, s.elems, c.nel());
-  s.fill(c.nmobile, s.elems, c.nel(), REG);
+  load(s, c);
   const Eigen::MatrixXd K = c.dense(c.elems);
   ASSERT_LT(Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(K).eigenvalues().minCoeff(), 0.0);
   const Eigen::VectorXd rhs = random_rhs(3 * c.nmobile, rng);

@@ -51,3 +51,13 @@ read_data {data}
 pair_coeff * * {kc}
 {bond_coeff}
 """
+
+
+def markdown_table(rows, cols, digits=4):
+    """A markdown table of the dicts rows in the columns cols (floats to digits significant
+    digits), for the benchmarks' results."""
+    lines = ["| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)]
+    for r in rows:
+        lines.append("| " + " | ".join(f"{r[c]:.{digits}g}" if isinstance(r[c], float) else str(r[c])
+                                       for c in cols) + " |")
+    return "\n".join(lines)
