@@ -215,6 +215,9 @@ BAD_FIX = [
     ("fix qs all hfrac/relax rewind 2", "Expected boolean parameter instead of '2'"),
     ("fix qs all hfrac/relax tol 1e-300", "Fix hfrac/relax tol must lie in [1e-12, 1), not 1e-300"),
     ("fix qs all hfrac/relax unconverged maybe", "Unknown fix hfrac/relax unconverged value maybe"),
+    ("fix qs all hfrac/relax loose free", "Unknown fix hfrac/relax loose value free: use hold or tether"),
+    ("fix qs all hfrac/relax loose tether 0", "Fix hfrac/relax loose tether must lie in (0, 1], not 0"),
+    ("fix qs all hfrac/relax loose tether", "Illegal fix hfrac/relax loose tether command: missing argument"),
     ("fix qs all hfrac/relax\nfix qs2 all hfrac/relax",
      "Only one fix hfrac/relax may be defined; fix qs2 is another"),
     ("group g id 1\nset group g diameter 0.0\nfix qs all hfrac/relax",
@@ -252,6 +255,33 @@ run 0 post no
     assert lmp.numpy.extract_fix("qs", 0, 1, 3) < 1e-10     # the rest is in equilibrium
     assert np.all(y[ids >= 5] == 0.0)                        # the loose piece was not moved
     assert np.all(y[(ids > 1) & (ids <= 4)] > 0.0)           # the bonded part bent under the load
+
+
+def test_loose_piece_tethered(tmp, lmps):
+    """The same chain with loose tether K: the loose piece (discs 5-10, a straight rigid chain
+    of 6 discs) moves under its load as a body on its tethers, K k_n per disc: by F / (K k_n)
+    (k_n = 1, no spread), the rest as with hold."""
+    n = 10
+    xy = np.array([[float(i), 0.0] for i in range(n)])
+    bonds = np.array([[i, i + 1] for i in range(n - 1) if i != 3])
+    write_data(tmp / "cut.data", Network(xy, np.full(n, 0.5), bonds, (-2, n + 2, -5, 5)))
+    lmp = lmps()
+    commands(lmp, header(tmp / "cut.data", bond_coeff="bond_coeff * kn 1.0 0 ratio 0.2"))
+    K, F = 0.01, 1e-6
+    commands(lmp, f"""
+group clamp id 1
+group free subtract all clamp
+fix load free addforce 0.0 {F} 0.0
+fix qs free hfrac/relax tol 1e-10 break no loose tether {K}
+run 0 post no
+""")
+    ids = lmp.numpy.extract_atom("id")
+    y = lmp.numpy.extract_atom("x")[:, 1]
+    assert lmp.numpy.extract_fix("qs", 0, 1, 8) == n - 4    # still counted as loose
+    assert lmp.numpy.extract_fix("qs", 0, 1, 3) < 1e-10     # and in equilibrium, the piece too
+    # uniform load on a piece with equal tethers: a translation by F / K (rigid, no rotation)
+    assert y[ids >= 5] == pytest.approx(np.full(n - 4, F / K), rel=1e-6)
+    assert np.all(y[(ids > 1) & (ids <= 4)] > 0.0)
 
 
 def test_unconverged_relaxation_stops_or_breaks_nothing(tmp):

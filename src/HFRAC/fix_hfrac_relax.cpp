@@ -89,6 +89,7 @@ FixHFRACRelax::FixHFRACRelax(LAMMPS *_lmp, int narg, char **arg) :
     unbalanced(false), nunbalanced(0), sym_groupbit(0), sym_dir(0)
 {
   method = NEWTON;
+  tether = 0.0;
   breakflag = 1;
   maxiter = -1;
   maxbreak = 1000000000;
@@ -161,6 +162,20 @@ FixHFRACRelax::FixHFRACRelax(LAMMPS *_lmp, int narg, char **arg) :
       else
         error->all(FLERR, iarg + 1,
                    "Unknown fix hfrac/relax unconverged value {}: use error or continue",
+                   arg[iarg + 1]);
+    } else if (strcmp(arg[iarg], "loose") == 0) {
+      need("loose");
+      if (strcmp(arg[iarg + 1], "hold") == 0) {
+        tether = 0.0;
+      } else if (strcmp(arg[iarg + 1], "tether") == 0) {
+        if (iarg + 3 > narg) utils::missing_cmd_args(FLERR, "fix hfrac/relax loose tether", error);
+        tether = utils::numeric(FLERR, arg[iarg + 2], false, lmp);
+        if (!(tether > 0.0) || !(tether <= 1.0))
+          error->all(FLERR, iarg + 2, "Fix hfrac/relax loose tether must lie in (0, 1], not {}",
+                     tether);
+        iarg++;
+      } else
+        error->all(FLERR, iarg + 1, "Unknown fix hfrac/relax loose value {}: use hold or tether",
                    arg[iarg + 1]);
     } else if (strcmp(arg[iarg], "symmetry") == 0) {
       if (iarg + 3 > narg) utils::missing_cmd_args(FLERR, "fix hfrac/relax symmetry", error);
@@ -583,6 +598,7 @@ void FixHFRACRelax::energy_force(int vflag, bool final)
   if (force->newton) comm->reverse_comm();
   // the internal energy and forces, for the energy line search (the rest is added by fixes)
   e_int = force->bond->energy + (force->pair ? force->pair->eng_vdwl : 0.0);
+  if (tether > 0.0 && nloose) e_int += tether_forces();
   fint.resize(3 * atom->nlocal);
   for (int i = 0; i < atom->nlocal; i++) {
     fint[3 * i] = atom->f[i][0];
@@ -751,6 +767,25 @@ void FixHFRACRelax::assemble_local(std::vector<double> &elems)
           for (int r = 0; r < 6; r++) el[EL_H + 6 * q + r] = el[EL_H + 6 * r + q] = 0.0;
     elems.insert(elems.end(), el, el + ELEM);
   };
+
+  // the tethers of loose discs (loose tether): one diagonal block per disc, on its owner
+  if (tether > 0.0 && nloose) {
+    const double k = tether * beam->mean_kn(), kr = k * lscale * lscale;
+    for (int i = 0; i < nlocal; i++) {
+      const tagint t = tag[i];
+      if (!loose[t] || mobile_index[t] < 0) continue;
+      std::fill(el, el + ELEM, 0.0);
+      el[EL_A] = mobile_index[t];
+      el[EL_B] = -1;
+      el[EL_TLO] = el[EL_THI] = t;
+      el[EL_KIND] = KIND_TETHER;
+      el[EL_H + 0] = el[EL_H + 7] = k;
+      el[EL_H + 14] = kr;
+      if (atom->mask[i] & sym_groupbit)
+        for (int q : {sym_dir, 2}) el[EL_H + 7 * q] = 0.0;
+      elems.insert(elems.end(), el, el + ELEM);
+    }
+  }
 
   int **bondlist = neighbor->bondlist;
   beam->prepare_rotations();
@@ -1233,7 +1268,31 @@ int FixHFRACRelax::relax_cg()
 
 inline bool FixHFRACRelax::mobile(int i) const
 {
-  return (atom->mask[i] & groupbit) && !loose[atom->tag[i]];
+  return (atom->mask[i] & groupbit) && (tether > 0.0 || !loose[atom->tag[i]]);
+}
+
+/* loose tether K: each disc of a loose piece is tied to where it came loose by springs of
+   stiffness K k_n (x, y) and K k_n l^2 (rotation), so that the piece keeps no rigid-body mode
+   but moves under contacts and loads, with a reaction of K k_n times its displacement (held,
+   the default, makes that reaction whatever the loads are: a crushed compression sample then
+   stiffens against its held fragments). Adds the forces to the local loose discs and returns
+   their energy on this rank. */
+double FixHFRACRelax::tether_forces()
+{
+  const double k = tether * beam->mean_kn(), kr = k * lscale * lscale;
+  double e = 0.0;
+  for (int i = 0; i < atom->nlocal; i++) {
+    const tagint t = atom->tag[i];
+    if (!loose[t] || !(atom->mask[i] & groupbit) || anchor[4 * t + 3] == 0.0) continue;
+    double d[3] = {atom->x[i][0] - anchor[4 * t], atom->x[i][1] - anchor[4 * t + 1], 0.0};
+    domain->minimum_image(d);
+    const double dth = std::remainder(quat_angle_z(atom->quat[i]) - anchor[4 * t + 2], 2.0 * MY_PI);
+    atom->f[i][0] -= k * d[0];
+    atom->f[i][1] -= k * d[1];
+    atom->torque[i][2] -= kr * dth;
+    e += 0.5 * (k * (d[0] * d[0] + d[1] * d[1]) + kr * dth * dth);
+  }
+  return e;
 }
 
 // the beam graph and the held discs, gathered anew; every component without a held disc loose
@@ -1292,7 +1351,7 @@ void FixHFRACRelax::find_loose()
   // atoms that do not exist are marked loose too; harmless, they are never looked up
   const bool changed = graph_built && now != loose;
   loose.swap(now);
-  if (changed) loose_changed();
+  if (changed || (tether > 0.0 && !graph_built)) loose_changed();
   nloose = nl;
   graph_built = true;
 }
@@ -1345,9 +1404,28 @@ void FixHFRACRelax::graph_remove(tagint lo, tagint hi)
   }
 }
 
-// the mobile set changed: the Newton system is rebuilt over the new one
+// the mobile set changed: the Newton system is rebuilt over the new one; with loose tether the
+// mobile set stays, and the new loose discs are tethered where they are now
 void FixHFRACRelax::loose_changed()
 {
+  if (tether > 0.0) {
+    const tagint ntag = loose.size() - 1;
+    std::vector<double> mine(4 * (ntag + 1), 0.0);
+    if ((tagint) anchor.size() != 4 * (ntag + 1)) anchor.assign(4 * (ntag + 1), 0.0);
+    for (int i = 0; i < atom->nlocal; i++) {
+      const tagint t = atom->tag[i];
+      if (!loose[t] || anchor[4 * t + 3] != 0.0) continue;
+      mine[4 * t] = atom->x[i][0];
+      mine[4 * t + 1] = atom->x[i][1];
+      mine[4 * t + 2] = quat_angle_z(atom->quat[i]);
+      mine[4 * t + 3] = 1.0;
+    }
+    MPI_Allreduce(MPI_IN_PLACE, mine.data(), mine.size(), MPI_DOUBLE, MPI_SUM, world);
+    for (tagint t = 0; t <= ntag; t++)
+      if (mine[4 * t + 3] != 0.0)
+        for (int c = 0; c < 4; c++) anchor[4 * t + c] = mine[4 * t + c];
+    return;
+  }
   if (method == NEWTON) build_mobile_index();
 }
 

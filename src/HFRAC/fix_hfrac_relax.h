@@ -109,6 +109,9 @@ class FixHFRACRelax : public Fix, public HFRAC_NS::Relaxer {
   bigint nloose;                                // discs in loose pieces now
   bool graph_built;
   void find_loose();
+  double tether;                 // loose tether K (0: loose pieces are held)
+  std::vector<double> anchor;    // by tag: x, y, theta where it came loose, and a set flag
+  double tether_forces();
   void graph_remove(tagint lo, tagint hi);
   void loose_changed();
   inline bool mobile(int i) const;    // in the group and not loose

@@ -28,7 +28,7 @@ namespace HFRAC_NS {
   // element: two mobile indices (-1: held), the tag pair, the kind (beam or contact), a 6 x 6
   // block ordered (lower tag, higher tag)
   enum { EL_A, EL_B, EL_TLO, EL_THI, EL_KIND, EL_H, ELEM = EL_H + 36 };
-  enum { KIND_BEAM, KIND_CONTACT };
+  enum { KIND_BEAM, KIND_CONTACT, KIND_TETHER };    // tether: a loose disc tied to its place
 
   /* An element whose block moved by more than TRACK_REL of its own largest entry (a light
    contact, whose stiffness grows from zero) from the one in the factor is replaced there, as is
