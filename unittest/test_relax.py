@@ -232,23 +232,31 @@ def test_bad_fix_input(tmp, line, message):
     assert message in err, err
 
 
-def test_loose_piece_is_held_and_counted(tmp, lmps):
-    """A chain clamped at disc 1 whose bond 4-5 is missing: discs 5-10 are a piece with no held
-    disc. Under a load on every disc it has no equilibrium (it would drift away); the rule
-    holds it where it is, so the relaxation converges on the rest and the piece does not move."""
-    n = 10
+def cut_chain(tmp, lmps, n, F, relax=""):
+    """A chain of n discs clamped at disc 1 whose bond 4-5 is missing (discs 5..n are a piece
+    with no held disc), every other disc loaded by F in y, relaxed with these fix hfrac/relax
+    options; returns the instance."""
     xy = np.array([[float(i), 0.0] for i in range(n)])
     bonds = np.array([[i, i + 1] for i in range(n - 1) if i != 3])
     write_data(tmp / "cut.data", Network(xy, np.full(n, 0.5), bonds, (-2, n + 2, -5, 5)))
     lmp = lmps()
     commands(lmp, header(tmp / "cut.data", bond_coeff="bond_coeff * kn 1.0 0 ratio 0.2"))
-    commands(lmp, """
+    commands(lmp, f"""
 group clamp id 1
 group free subtract all clamp
-fix load free addforce 0.0 1e-6 0.0
-fix qs free hfrac/relax tol 1e-10 break no
+fix load free addforce 0.0 {F} 0.0
+fix qs free hfrac/relax tol 1e-10 break no {relax}
 run 0 post no
 """)
+    return lmp
+
+
+def test_loose_piece_is_held_and_counted(tmp, lmps):
+    """The cut chain: under a load on every disc the loose piece has no equilibrium (it would
+    drift away); the rule holds it where it is, so the relaxation converges on the rest and the
+    piece does not move."""
+    n = 10
+    lmp = cut_chain(tmp, lmps, n, 1e-6)
     ids = lmp.numpy.extract_atom("id")
     y = lmp.numpy.extract_atom("x")[:, 1]
     assert lmp.numpy.extract_fix("qs", 0, 1, 8) == n - 4    # [9]: discs 5..10 loose
@@ -258,28 +266,15 @@ run 0 post no
 
 
 def test_loose_piece_tethered(tmp, lmps):
-    """The same chain with loose tether K: the loose piece (discs 5-10, a straight rigid chain
-    of 6 discs) moves under its load as a body on its tethers, K k_n per disc: by F / (K k_n)
-    (k_n = 1, no spread), the rest as with hold."""
-    n = 10
-    xy = np.array([[float(i), 0.0] for i in range(n)])
-    bonds = np.array([[i, i + 1] for i in range(n - 1) if i != 3])
-    write_data(tmp / "cut.data", Network(xy, np.full(n, 0.5), bonds, (-2, n + 2, -5, 5)))
-    lmp = lmps()
-    commands(lmp, header(tmp / "cut.data", bond_coeff="bond_coeff * kn 1.0 0 ratio 0.2"))
-    K, F = 0.01, 1e-6
-    commands(lmp, f"""
-group clamp id 1
-group free subtract all clamp
-fix load free addforce 0.0 {F} 0.0
-fix qs free hfrac/relax tol 1e-10 break no loose tether {K}
-run 0 post no
-""")
+    """The cut chain with loose tether K: the loose piece (a straight rigid chain of 6 discs)
+    moves under its uniform load as a body on its tethers, K k_n per disc: by F / (K k_n) (k_n =
+    1, no spread), with no rotation; the rest as with hold."""
+    n, K, F = 10, 0.01, 1e-6
+    lmp = cut_chain(tmp, lmps, n, F, f"loose tether {K}")
     ids = lmp.numpy.extract_atom("id")
     y = lmp.numpy.extract_atom("x")[:, 1]
     assert lmp.numpy.extract_fix("qs", 0, 1, 8) == n - 4    # still counted as loose
     assert lmp.numpy.extract_fix("qs", 0, 1, 3) < 1e-10     # and in equilibrium, the piece too
-    # uniform load on a piece with equal tethers: a translation by F / K (rigid, no rotation)
     assert y[ids >= 5] == pytest.approx(np.full(n - 4, F / K), rel=1e-6)
     assert np.all(y[(ids > 1) & (ids <= 4)] > 0.0)
 
