@@ -1642,13 +1642,14 @@ void FixHFRACFlow::post_run()
                    "fix hfrac/flow: {} solves, {} AMG setups, {} refinement solves, {} solves "
                    "retried with a new setup, {} solves left short of tol (worst residual "
                    "{:.3g}) in all; in this run {} coupling solves (at most {} in one "
-                   "sequence); this run's wall "
+                   "sequence, {} GMRES iterations in Newton steps); this run's wall "
                    "time in assembly {:.3f} s, AMG setup {:.3f} s, Krylov solve {:.3f} s, "
                    "gather and volumes {:.3f} s\n",
                    nsolve, nsetup, nrefine, nretry, nshort, worst_short, ncouple, couple_most,
-                   time_assemble, setup, solve, time_gather);
+                   newton_krylov, time_assemble, setup, solve, time_gather);
   ncouple = 0;
   couple_most = 0;
+  newton_krylov = 0;
 }
 
 double FixHFRACFlow::compute_vector(int n)
