@@ -99,6 +99,84 @@ def test_confined_well_holds_the_stress_while_fracturing(tmp):
     assert np.all(rows[:, 2] > 0) and np.all(rows[:, 3] > 0)    # still compressed
 
 
+def mirror_flow_case(wd, half):
+    """A 12 x 9 triangular lattice, symmetric about row 4, held on its left column, drained on
+    its right edge (pressure 0), fed at two mirrored points (rate q each): flow, pressure forces
+    and relaxation, coupled, two steps. The half model keeps rows 4..8 with its axis beams at half
+    stiffness, one source, the axis discs' y and rotation held (fix hfrac/relax symmetry) and
+    their pressure force halved and fitted with the pores reflected (fix hfrac/flow mirror)."""
+    from hfrac import Network, triangular_lattice, write_data
+    from hfrac.packing import write_triangles
+    os.makedirs(wd, exist_ok=True)
+    nx, ny, m = 12, 9, 4
+    h = math.sqrt(3) / 2
+    net = triangular_lattice(nx, ny, periodic=(False, False))
+    adj = [set() for _ in range(net.n)]
+    for i, j in net.bonds:
+        adj[i].add(j)
+        adj[j].add(i)
+    tri = np.array(sorted({tuple(sorted((i, j, k))) for i in range(net.n) for j in adj[i]
+                           for k in adj[i] & adj[j]}))
+    row = np.round(net.xy[:, 1] / h).astype(int)
+    btypes = np.ones(len(net.bonds), dtype=int)
+    if half:
+        keep = row >= m
+        new = -np.ones(net.n, dtype=int)
+        new[keep] = np.arange(keep.sum())
+        b = net.bonds[keep[net.bonds[:, 0]] & keep[net.bonds[:, 1]]]
+        tri = new[tri[keep[tri].all(axis=1)]]
+        net = Network(net.xy[keep], net.radius[keep], new[b], net.box)
+        row = row[keep]
+        btypes = np.where((row[net.bonds[:, 0]] == m) & (row[net.bonds[:, 1]] == m), 2, 1)
+    net.triangles = tri
+    net.box = (-2.0, nx + 2.0, -2.0, ny * h + 2.0)
+    data = os.path.join(wd, "m.data")
+    write_data(data, net, bond_types=btypes)
+    write_triangles(data + ".triangles", net)
+    coeff = "bond_coeff 1 kn 1.0 0 ratio 0.2 Phi 0.5"
+    if half:
+        coeff += "\nbond_coeff 2 kn 0.5 0 ratio 0.2 Phi 0.5"
+    ya, x0, q = m * h, 6.0, 2e-3
+    src = f"source {x0} {ya + 1.5 * h} {q}" + ("" if half else f" source {x0} {ya - 1.5 * h} {q}")
+    return verify.run_header(data, "on on", bond_coeff=coeff, cutoff=4.5) + f"""
+region left block INF 0.25 INF INF INF INF
+region right block {nx - 1.2} INF INF INF INF INF
+region axis block INF INF {ya - 0.01} {ya + 0.01} INF INF
+group held region left
+group mobile subtract all held
+group axis region axis
+group axisfree intersect axis mobile
+fix flow all hfrac/flow lambda 1e-2 porosity 0.1 kmatrix 1e-6 fstore 0.03 tol 1e-12 &
+    boundary right pressure 0.0 pores {data}.triangles {src} {'mirror axis y' if half else ''}
+run 0
+fix qs mobile hfrac/relax tol 1e-10 break no {'symmetry axisfree y' if half else ''}
+dump d all custom 2 m.dump id x y f_flow[1]
+dump_modify d sort id format float %.17g
+run 2
+"""
+
+
+def test_mirror_half_domain_matches_the_full_one(tmp):
+    # the coupled half model (flow, pressure forces, relaxation) against the full one: the same
+    # positions and disc pressures on rows 4..8 to far below the displacements
+    for half in (False, True):
+        wd = tmp / ("half" if half else "full")
+        verify.run(str(wd), mirror_flow_case(str(wd), half))
+    from conftest import read_dump_atoms
+    a = read_dump_atoms(tmp / "full" / "m.dump")
+    b = read_dump_atoms(tmp / "half" / "m.dump")
+    h = math.sqrt(3) / 2
+    top = a[a[:, 2] > 4 * h - 0.01]
+    assert len(top) == len(b)
+    from hfrac import triangular_lattice
+    lattice = triangular_lattice(12, 9, periodic=(False, False)).xy
+    moved = np.abs(a[:, 1:3] - lattice).max()
+    assert moved > 1e-5, moved                          # the pressure moved the discs
+    assert np.abs(b[:, 1:3] - top[:, 1:3]).max() < 1e-6 * moved
+    assert np.abs(b[:, 3] - top[:, 3]).max() < 1e-9 * np.abs(top[:, 3]).max()
+    assert np.abs(top[:, 3]).max() > 0.0
+
+
 def test_contrast_and_time_step_extremes(tmp):
     r = verify.contrast(str(tmp))
     assert len(r["cases"]) == 8 * 7
@@ -208,6 +286,8 @@ def test_pores_from_bonds_match_file(tmp):
     ("fix f all hfrac/flow couple 1e-6 0", "couple maxiter must be >= 1"),
     ("fix f all hfrac/flow couple 1e-6", "Illegal fix hfrac/flow couple command: missing argument"),
     ("fix f all hfrac/flow newton maybe", "Expected boolean parameter instead of 'maybe'"),
+    ("fix f all hfrac/flow mirror nogroup y\nrun 0", "Fix hfrac/flow mirror group nogroup does not exist"),
+    ("fix f all hfrac/flow mirror all z", "Fix hfrac/flow mirror direction must be x or y, not z"),
     ("fix f all hfrac/flow source 5 5 1\nfix g all hfrac/flow source 5 5 1\nrun 0",
      "Fix hfrac/flow f and g both apply pressure forces; use force no on one"),
 ])

@@ -38,6 +38,7 @@
 #include "domain.h"
 #include "error.h"
 #include "force.h"
+#include "group.h"
 #include "hfrac_lattice_geometry.h"
 #include "hfrac_linear.h"
 #include "hfrac_pore_lattice.h"
@@ -120,6 +121,8 @@ FixHFRACFlow::FixHFRACFlow(LAMMPS *_lmp, int narg, char **arg) :
   couple_max = 50;
   couple_newton = 1;
   newton_krylov = 0;
+  mirror_dir = -1;
+  mirror_bit = 0;
 
   int iarg = 3;
   auto need = [&](const char *kw, int n) {
@@ -192,6 +195,17 @@ FixHFRACFlow::FixHFRACFlow(LAMMPS *_lmp, int narg, char **arg) :
           error->all(FLERR, iarg + 2, "Fix hfrac/flow couple maxiter must be >= 1");
         iarg++;
       }
+    } else if (strcmp(kw, "mirror") == 0) {
+      need(kw, 2);
+      mirror_group = arg[iarg + 1];
+      if (strcmp(arg[iarg + 2], "x") == 0)
+        mirror_dir = 0;
+      else if (strcmp(arg[iarg + 2], "y") == 0)
+        mirror_dir = 1;
+      else
+        error->all(FLERR, iarg + 2, "Fix hfrac/flow mirror direction must be x or y, not {}",
+                   arg[iarg + 2]);
+      iarg++;
     } else if (strcmp(kw, "newton") == 0) {
       need(kw, 1);
       couple_newton = utils::logical(FLERR, arg[iarg + 1], false, lmp);
@@ -302,6 +316,11 @@ void FixHFRACFlow::init()
                    "Fix hfrac/flow {} and {} both apply pressure forces; use force no on one", id,
                    ifix->id);
 
+  if (!mirror_group.empty()) {
+    const int g = group->find(mirror_group);
+    if (g < 0) error->all(FLERR, "Fix hfrac/flow mirror group {} does not exist", mirror_group);
+    mirror_bit = group->bitmask[g];
+  }
   if (!built) build_lattice();
   update_broken_from_bonds();
   partition();
@@ -746,6 +765,21 @@ void FixHFRACFlow::gradient_samples()
       all.push_back({th.ti, th.b, 0.5 * ex, 0.5 * ey});
       all.push_back({th.tj, th.b, -0.5 * ex, -0.5 * ey});
     }
+  // a disc on the mirror line of a half-domain scene sees its pores reflected too: its plane
+  // is the full domain's (the pressures are symmetric), not one fitted from one side
+  if (mirror_bit) {
+    std::vector<char> on(ntag + 1, 0);
+    for (int i = 0; i < atom->nlocal; i++)
+      if (atom->mask[i] & mirror_bit) on[atom->tag[i]] = 1;
+    MPI_Allreduce(MPI_IN_PLACE, on.data(), on.size(), MPI_CHAR, MPI_MAX, world);
+    const size_t n0 = all.size();
+    for (size_t k = 0; k < n0; k++)
+      if (on[all[k].tag]) {
+        S r = all[k];
+        (mirror_dir == 0 ? r.dx : r.dy) *= -1.0;
+        all.push_back(r);
+      }
+  }
   std::stable_sort(all.begin(), all.end(), [](const S &a, const S &b) {
     return a.tag < b.tag;
   });
@@ -993,7 +1027,7 @@ void FixHFRACFlow::newton_step(const std::vector<double> &x)
       for (int k = sample_ptr[t]; k < sample_ptr[t + 1]; k++)
         if (sample_node[k] >= 0)
           for (int c = 0; c < 2; c++) g[c] += sample_w[3 * k + 1 + c] * v[sample_node[k]];
-      const double area = MY_PI * radius[i] * radius[i];
+      const double area = force_area(i);
       floc[2 * t] = -g[0] * area;
       floc[2 * t + 1] = -g[1] * area;
     }
@@ -1627,11 +1661,19 @@ void FixHFRACFlow::post_force(int)
     // a disc that has lost all its bonds is a loose grain: the skeleton no longer carries a
     // seepage force on it, and a quasi-static relaxation would have no equilibrium for it
     if (forceflag && (atom->mask[i] & groupbit) && atom->nspecial[i][0] > 0) {
-      const double area = MY_PI * radius[i] * radius[i];
+      const double area = force_area(i);
       f[i][0] -= g[1] * area;
       f[i][1] -= g[2] * area;
     }
   }
+}
+
+// the area the pressure gradient acts on: pi r^2, half of it on the mirror line of a
+// half-domain scene (the half model carries half of what the full one puts on the line)
+double FixHFRACFlow::force_area(int i) const
+{
+  const double a = MY_PI * atom->radius[i] * atom->radius[i];
+  return (atom->mask[i] & mirror_bit) ? 0.5 * a : a;
 }
 
 void FixHFRACFlow::post_run()

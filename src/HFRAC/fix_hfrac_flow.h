@@ -94,7 +94,10 @@ class FixHFRACFlow : public Fix, public HFRAC_NS::RelaxListener {
   // accounts for (vf + beta (p - p_used)), and the last solve's volumes and p_used
   std::vector<double> beta, p_used, vf_acc, vf_last, p_used_last;
   bool secant_ok, last_solve_relaxed, couple_done;
-  int couple_newton;                // Newton steps (else the plain fixed point)
+  int couple_newton;             // Newton steps (else the plain fixed point)
+  std::string mirror_group;      // mirror: discs on the line of a half-domain scene
+  int mirror_dir, mirror_bit;    // its normal (0 x, 1 y) and the group's bit
+  double force_area(int i) const;
   std::vector<double> diag_last;    // the diagonal of the last solve's matrix
   std::vector<double> open_dir;     // per throat: opening direction (0 0: closed)
   bigint newton_krylov;             // GMRES iterations of the Newton steps in this run
