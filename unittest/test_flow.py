@@ -96,6 +96,10 @@ def test_confined_well_holds_the_stress_while_fracturing(tmp):
     rows = np.loadtxt(wd / "stress.txt", comments="#", ndmin=2)
     assert rows[0, 2] == pytest.approx(1e-3, rel=5e-3) and rows[0, 3] == pytest.approx(2e-3, rel=5e-3)
     assert rows[-1, 1] >= 10, rows[-1]
+    # at every step the skeleton, the pressure forces and the held discs together carry the
+    # prescribed stress (equilibrium of every disc under the tractions: they stay applied)
+    assert np.allclose(rows[:, 2] + rows[:, 4] + rows[:, 6], 1e-3, rtol=5e-3)
+    assert np.allclose(rows[:, 3] + rows[:, 5] + rows[:, 7], 2e-3, rtol=5e-3)
     assert np.all(rows[:, 2] > 0) and np.all(rows[:, 3] > 0)    # still compressed
 
 
@@ -392,5 +396,8 @@ def test_python_module(tmp, lmps):
         assert t == pytest.approx(0.1 * step)
         assert injected == pytest.approx(0.05 * step)
         assert stored == pytest.approx(injected, rel=1e-9)    # closed boundary: all stays
-    p = lmp.numpy.extract_fix("flow", 1, 2)    # per-atom pressure and gradient
-    assert p.shape[1] == 3 and np.isfinite(p).all() and p[:, 0].max() > 0
+    p = lmp.numpy.extract_fix("flow", 1, 2)    # per-atom pressure, gradient and force applied
+    assert p.shape[1] == 5 and np.isfinite(p).all() and p[:, 0].max() > 0
+    # the force applied is -grad p pi r^2 on the bonded discs of the group (here all)
+    r = lmp.numpy.extract_atom("radius")
+    assert np.allclose(p[:, 3:5], -p[:, 1:3] * (np.pi * r ** 2)[:, None], rtol=1e-12, atol=0)

@@ -268,11 +268,11 @@ FixHFRACFlow::FixHFRACFlow(LAMMPS *_lmp, int narg, char **arg) :
   global_freq = 1;
   extvector = 0;
   peratom_flag = 1;
-  size_peratom_cols = 3;
+  size_peratom_cols = 5;
   peratom_freq = 1;
   restart_global = 1;
   nmax_atom = atom->nmax;
-  memory->create(peratom, std::max(nmax_atom, 1), 3, "hfrac/flow:peratom");
+  memory->create(peratom, std::max(nmax_atom, 1), 5, "hfrac/flow:peratom");
   array_atom = peratom;
 
   // fail at once, not at the first run, when the build has no hypre
@@ -1644,7 +1644,7 @@ void FixHFRACFlow::post_force(int)
   if (atom->nmax > nmax_atom) {
     nmax_atom = atom->nmax;
     memory->destroy(peratom);
-    memory->create(peratom, nmax_atom, 3, "hfrac/flow:peratom");
+    memory->create(peratom, nmax_atom, 5, "hfrac/flow:peratom");
     array_atom = peratom;
   }
   double **f = atom->f, *radius = atom->radius;
@@ -1658,12 +1658,15 @@ void FixHFRACFlow::post_force(int)
         for (int c = 0; c < 3; c++) g[c] += sample_w[3 * k + c] * v;
       }
     for (int c = 0; c < 3; c++) peratom[i][c] = g[c];
+    peratom[i][3] = peratom[i][4] = 0.0;
     // a disc that has lost all its bonds is a loose grain: the skeleton no longer carries a
     // seepage force on it, and a quasi-static relaxation would have no equilibrium for it
     if (forceflag && (atom->mask[i] & groupbit) && atom->nspecial[i][0] > 0) {
       const double area = force_area(i);
       f[i][0] -= g[1] * area;
       f[i][1] -= g[2] * area;
+      peratom[i][3] = -g[1] * area;    // the force applied
+      peratom[i][4] = -g[2] * area;
     }
   }
 }
@@ -1800,6 +1803,6 @@ double FixHFRACFlow::memory_usage()
       (double) nthroats * (sizeof(Throat) + sizeof(char) + 2 * sizeof(double) + 2 * sizeof(int));
   bytes += (double) nnodes * 8 * sizeof(double);
   bytes += (double) sample_node.size() * (sizeof(int) + 3 * sizeof(double));
-  bytes += (double) nmax_atom * 3 * sizeof(double);
+  bytes += (double) nmax_atom * 5 * sizeof(double);
   return bytes;
 }
