@@ -33,7 +33,6 @@
 #include "hfrac_listener.h"
 #include "hfrac_newton.h"
 #include "math_const.h"
-#include "memory.h"
 #include "modify.h"
 #include "neigh_list.h"
 #include "neighbor.h"
@@ -43,13 +42,10 @@
 #include "update.h"
 
 #include <Eigen/Dense>
-#include <Eigen/SparseCholesky>
-#include <Eigen/SparseCore>
 
 #include <algorithm>
 #include <cmath>
 #include <cstring>
-#include <map>
 
 using namespace LAMMPS_NS;
 using namespace FixConst;
