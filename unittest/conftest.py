@@ -23,6 +23,34 @@ def header(data, newton="on", boundary="f f p", bond_style="hfrac/beam", kc=1.0,
         "thermo_style custom step pe ebond epair\nthermo_modify norm no\n"
 
 
+def mirror_lattice(nx, ny, m, half):
+    """A regular triangular lattice of nx x ny discs, symmetric about row m, with its triangles
+    (every 3-cycle of the bonds) and bond types; half: rows m.. only, its axis beams (both ends
+    on row m) of type 2 (to be given half stiffness). Returns the Network and the bond types."""
+    import math
+    from hfrac import Network, triangular_lattice
+    net = triangular_lattice(nx, ny, periodic=(False, False))
+    adj = [set() for _ in range(net.n)]
+    for i, j in net.bonds:
+        adj[i].add(j)
+        adj[j].add(i)
+    tri = np.array(sorted({tuple(sorted((i, j, k))) for i in range(net.n) for j in adj[i]
+                           for k in adj[i] & adj[j]}))
+    row = np.round(net.xy[:, 1] / (math.sqrt(3) / 2)).astype(int)
+    btypes = np.ones(len(net.bonds), dtype=int)
+    if half:
+        keep = row >= m
+        new = -np.ones(net.n, dtype=int)
+        new[keep] = np.arange(keep.sum())
+        b = net.bonds[keep[net.bonds[:, 0]] & keep[net.bonds[:, 1]]]
+        tri = new[tri[keep[tri].all(axis=1)]]
+        net = Network(net.xy[keep], net.radius[keep], new[b], net.box)
+        row = row[keep]
+        btypes = np.where((row[net.bonds[:, 0]] == m) & (row[net.bonds[:, 1]] == m), 2, 1)
+    net.triangles = tri
+    return net, btypes
+
+
 def new_lmp():
     return lammps(cmdargs=["-log", "none", "-screen", "none", "-nocite"])
 

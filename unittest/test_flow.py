@@ -109,30 +109,13 @@ def mirror_flow_case(wd, half):
     and relaxation, coupled, two steps. The half model keeps rows 4..8 with its axis beams at half
     stiffness, one source, the axis discs' y and rotation held (fix hfrac/relax symmetry) and
     their pressure force halved and fitted with the pores reflected (fix hfrac/flow mirror)."""
-    from hfrac import Network, triangular_lattice, write_data
+    from hfrac import write_data
     from hfrac.packing import write_triangles
+    from conftest import mirror_lattice
     os.makedirs(wd, exist_ok=True)
     nx, ny, m = 12, 9, 4
     h = math.sqrt(3) / 2
-    net = triangular_lattice(nx, ny, periodic=(False, False))
-    adj = [set() for _ in range(net.n)]
-    for i, j in net.bonds:
-        adj[i].add(j)
-        adj[j].add(i)
-    tri = np.array(sorted({tuple(sorted((i, j, k))) for i in range(net.n) for j in adj[i]
-                           for k in adj[i] & adj[j]}))
-    row = np.round(net.xy[:, 1] / h).astype(int)
-    btypes = np.ones(len(net.bonds), dtype=int)
-    if half:
-        keep = row >= m
-        new = -np.ones(net.n, dtype=int)
-        new[keep] = np.arange(keep.sum())
-        b = net.bonds[keep[net.bonds[:, 0]] & keep[net.bonds[:, 1]]]
-        tri = new[tri[keep[tri].all(axis=1)]]
-        net = Network(net.xy[keep], net.radius[keep], new[b], net.box)
-        row = row[keep]
-        btypes = np.where((row[net.bonds[:, 0]] == m) & (row[net.bonds[:, 1]] == m), 2, 1)
-    net.triangles = tri
+    net, btypes = mirror_lattice(nx, ny, m, half)
     net.box = (-2.0, nx + 2.0, -2.0, ny * h + 2.0)
     data = os.path.join(wd, "m.data")
     write_data(data, net, bond_types=btypes)

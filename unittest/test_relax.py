@@ -410,20 +410,10 @@ def mirror_case(tmp, half):
     its right column by fx = F and fy = G (y - y_axis) / y_max: symmetric about row 4. The half
     model keeps rows 4..8, its axis beams (both ends on row 4) at half stiffness and its axis
     discs at half load, and holds the axis discs' y and rotation (symmetry ... y)."""
-    from hfrac import triangular_lattice
+    from conftest import mirror_lattice
     nx, ny, m = 8, 9, 4
-    net = triangular_lattice(nx, ny, periodic=(False, False))
+    net, btypes = mirror_lattice(nx, ny, m, half)
     h = math.sqrt(3) / 2
-    row = np.round(net.xy[:, 1] / h).astype(int)
-    btypes = np.ones(len(net.bonds), dtype=int)
-    if half:
-        keep = row >= m
-        new = -np.ones(net.n, dtype=int)
-        new[keep] = np.arange(keep.sum())
-        b = net.bonds[keep[net.bonds[:, 0]] & keep[net.bonds[:, 1]]]
-        net = Network(net.xy[keep], net.radius[keep], new[b], net.box)
-        row = row[keep]
-        btypes = np.where((row[net.bonds[:, 0]] == m) & (row[net.bonds[:, 1]] == m), 2, 1)
     net.box = (-2.0, nx + 2.0, -2.0, ny * h + 2.0)
     write_data(tmp / "m.data", net, bond_types=btypes)
     coeff = "bond_coeff 1 kn 1.0 0 ratio 0.2 Phi 0.5"
