@@ -99,7 +99,6 @@ FixHFRACFlow::FixHFRACFlow(LAMMPS *_lmp, int narg, char **arg) :
     peratom(nullptr), refine_rounds(0), nretry(0), nrefine(0), nshort(0), worst_short(0.0)
 {
   secant_ok = last_solve_relaxed = couple_done = false;
-  couple_change = 0.0;
   step_couple = couple_most = 0;
   ncouple = 0;
   vg_end = geo_error = 0.0;
@@ -922,7 +921,7 @@ bool FixHFRACFlow::relaxed(int k)
     }
   dp /= std::max(pscale, 1e-300);
   db /= std::max(bscale, 1e-300);
-  couple_change = std::max(dp, db);
+  const double couple_change = std::max(dp, db);
   if (!std::isfinite(couple_change))
     error->all(FLERR,
                "Fix hfrac/flow: the coupling with the relaxation gave a non-finite change "

@@ -109,12 +109,11 @@ class FixHFRACFlow : public Fix, public HFRAC_NS::RelaxListener {
   int nback = 0;
   std::vector<double> acc_x, trial_step;
   void couple_error(int k, double dp, double db);
-  double couple_change;    // largest relative change of the last coupling solve
-  int step_couple;         // coupling solves in this step
-  bigint ncouple;          // and in the run
-  int couple_most;         // most in one sequence in this run
-  double vg_end;           // fracture volume of the geometry at the end of the last step
-  double geo_error;        // last step's balance with that geometric volume (see end_of_step)
+  int step_couple;     // coupling solves in this step
+  bigint ncouple;      // and in the run
+  int couple_most;     // most in one sequence in this run
+  double vg_end;       // fracture volume of the geometry at the end of the last step
+  double geo_error;    // last step's balance with that geometric volume (see end_of_step)
   double time, time_start;
   double verify_err, verify_cond;    // verify yes: difference to a direct solve, condition
   bool have_vf;                      // fracture volumes of the present state known
