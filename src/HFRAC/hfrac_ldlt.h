@@ -3,7 +3,8 @@
    L D L^T + alpha w w^T, for the Newton solver of fix hfrac/relax.
 
    Method C1 of Gill, Golub, Murray and Saunders (1974), along the elimination tree as
-   in Davis and Hager (1999). Eigen has none, and CHOLMOD's would add SuiteSparse.
+   in Davis and Hager (1999). Eigen has none; CHOLMOD's is measured against this one in
+   bench/README.md (./hfrac bench cholmod): no faster below about 2e4 discs.
    Measured on the 6,139-disc sample: 0.12 ms per modification, against 2 ms per
    triangular solve and 75 ms per factorisation.
 ------------------------------------------------------------------------- */
