@@ -103,7 +103,7 @@ def test_confined_well_holds_the_stress_while_fracturing(tmp):
     assert np.all(rows[:, 2] > 0) and np.all(rows[:, 3] > 0)    # still compressed
 
 
-def mirror_flow_case(wd, half):
+def mirror_flow_case(wd, half, force="yes"):
     """A 12 x 9 triangular lattice, symmetric about row 4, held on its left column, drained on
     its right edge (pressure 0), fed at two mirrored points (rate q each): flow, pressure forces
     and relaxation, coupled, two steps. The half model keeps rows 4..8 with its axis beams at half
@@ -134,7 +134,8 @@ group mobile subtract all held
 group axis region axis
 group axisfree intersect axis mobile
 fix flow all hfrac/flow lambda 1e-2 porosity 0.1 kmatrix 1e-6 fstore 0.03 tol 1e-12 &
-    boundary right pressure 0.0 pores {data}.triangles {src} {'mirror axis y' if half else ''}
+    boundary right pressure 0.0 pores {data}.triangles {src} {'mirror axis y' if half else ''} &
+    force {force}
 run 0
 fix qs mobile hfrac/relax tol 1e-10 break no {'symmetry axisfree y' if half else ''}
 dump d all custom 2 m.dump id x y f_flow[1]
@@ -143,12 +144,15 @@ run 2
 """
 
 
-def test_mirror_half_domain_matches_the_full_one(tmp):
+@pytest.mark.parametrize("force", ["yes", "cell"])
+def test_mirror_half_domain_matches_the_full_one(tmp, force):
     # the coupled half model (flow, pressure forces, relaxation) against the full one: the same
-    # positions and disc pressures on rows 4..8 to far below the displacements
+    # positions and disc pressures on rows 4..8 to far below the displacements; with force cell
+    # the axis discs' half cells carry half the full cells' force along the axis, and the part
+    # across it is the symmetry's
     for half in (False, True):
         wd = tmp / ("half" if half else "full")
-        verify.run(str(wd), mirror_flow_case(str(wd), half))
+        verify.run(str(wd), mirror_flow_case(str(wd), half, force))
     from conftest import read_dump_atoms
     a = read_dump_atoms(tmp / "full" / "m.dump")
     b = read_dump_atoms(tmp / "half" / "m.dump")
@@ -226,6 +230,52 @@ run 1
     area = math.pi * a[:, 3] ** 2
     assert np.allclose(a[:, 4], -a[:, 7] * area, rtol=1e-12, atol=1e-15)
     assert np.allclose(a[:, 5], -a[:, 8] * area, rtol=1e-12, atol=1e-15)
+
+
+def pressure_force_case(wd, extra, seed=8, hole=True):
+    """30 x 30 packing (a wellbore of radius 2 at the centre if hole), fix hfrac/flow with the
+    keywords extra, one step; returns the discs' dump rows (id x y fx fy) and the wellbore
+    pressure"""
+    holes = [("circle", 15.0, 15.0, 2.0)] if hole else []
+    net, data = verify.packing(str(wd), 30.0, 30.0, seed, holes=holes)
+    text = verify.header(data) + f"""timestep 1.0
+region well sphere 15 15 0 4.0 side in
+region outer block 0.5 29.5 0.5 29.5 INF INF side out
+fix flow all hfrac/flow lambda 1e-2 porosity 0.1 tol 1e-12 pores disc.data.triangles {extra}
+dump d all custom 1 d.dump id x y f_flow[4] f_flow[5]
+dump_modify d sort id format float %.17g
+run 1
+"""
+    verify.run(str(wd), text)
+    return read_dump_atoms(wd / "d.dump")
+
+
+def test_cell_force_uniform_pressure_pushes_no_disc(tmp):
+    # force cell: -(closed integral of p n) over each disc's dual cell; a uniform pressure (p0 1,
+    # closed lattice) pushes no disc: every cell is closed (interior: the polygon of its pores'
+    # nodes; boundary: closed along the boundary bonds), to round-off
+    a = pressure_force_case(tmp, "p0 1.0 force cell", hole=False)
+    assert np.abs(a[:, 3:5]).max() < 1e-13
+
+
+def test_cell_forces_add_up_to_the_boundary_ones(tmp):
+    # a wellbore fed at a rate, the outer edges drained (pressure 0): with force cell every
+    # throat's dual edge pushes its two discs apart with equal and opposite forces, and the
+    # wellbore's uniform pressure on the closed hole wall adds up to nothing, so the pressure
+    # forces sum to zero; eq. 10's least-squares gradients (force yes) do not (the held rim
+    # carries the rest: measured 22 % of p 2a on a pressurised crack, examples/crack)
+    ext = "boundary well rate 1e-3 boundary outer pressure 0.0"
+    c = pressure_force_case(tmp / "cell", ext + " force cell")
+    y = pressure_force_case(tmp / "yes", ext + " force yes")
+    scale = np.abs(c[:, 3:5]).sum()
+    assert scale > 0
+    assert np.abs(c[:, 3:5].sum(axis=0)).max() < 1e-12 * scale
+    assert np.abs(y[:, 3:5].sum(axis=0)).max() > 1e-4 * scale
+    # the wall discs are pushed away from the well, both ways
+    r = np.hypot(c[:, 1] - 15.0, c[:, 2] - 15.0)
+    wall = r < 3.0
+    radial = ((c[:, 1] - 15.0) * c[:, 3] + (c[:, 2] - 15.0) * c[:, 4]) / r
+    assert np.all(radial[wall] > 0)
 
 
 def test_restart_continues(tmp):

@@ -59,8 +59,9 @@ def triangular_lattice(nx, ny, spacing=1.0, periodic=(True, True), radius=None):
     return Network(xy, r, np.array(sorted(bonds), dtype=int), box, tuple(periodic))
 
 
-def write_data(path, net, density=1.0, bond_types=None, atom_types=None):
-    """Write a LAMMPS data file for atom_style bpm/sphere in 2D. Atom IDs are index + 1."""
+def write_data(path, net, density=1.0, bond_types=None, atom_types=None, n_bond_types=None):
+    """Write a LAMMPS data file for atom_style bpm/sphere in 2D. Atom IDs are index + 1. The
+    header declares n_bond_types bond types (default: the largest of bond_types)."""
     n = net.n
     nb = len(net.bonds)
     btype = np.ones(nb, dtype=int) if bond_types is None else np.asarray(bond_types)
@@ -69,7 +70,8 @@ def write_data(path, net, density=1.0, bond_types=None, atom_types=None):
     with open(path, "w") as f:
         f.write("HFRAC disc network\n\n")
         f.write(f"{n} atoms\n{int(atype.max())} atom types\n")
-        f.write(f"{nb} bonds\n{int(btype.max()) if nb else 1} bond types\n\n")
+        ntypes = n_bond_types or (int(btype.max()) if nb else 1)
+        f.write(f"{nb} bonds\n{ntypes} bond types\n\n")
         f.write(f"{xlo:.17g} {xhi:.17g} xlo xhi\n{ylo:.17g} {yhi:.17g} ylo yhi\n-0.5 0.5 zlo zhi\n\n")
         f.write("Atoms # bpm/sphere\n\n")
         for i in range(n):

@@ -114,6 +114,7 @@ FixHFRACFlow::FixHFRACFlow(LAMMPS *_lmp, int narg, char **arg) :
   resolve = 0;
   reuse = 20;
   forceflag = 1;
+  cellforce = 0;
   verify = 0;
   dump_every = 0;
   couple_tol = 1e-6;
@@ -214,7 +215,8 @@ FixHFRACFlow::FixHFRACFlow(LAMMPS *_lmp, int narg, char **arg) :
       if (reuse < 0) error->all(FLERR, iarg + 1, "Fix hfrac/flow reuse must be >= 0");
     } else if (strcmp(kw, "force") == 0) {
       need(kw, 1);
-      forceflag = utils::logical(FLERR, arg[iarg + 1], false, lmp);
+      cellforce = strcmp(arg[iarg + 1], "cell") == 0;
+      forceflag = cellforce ? 1 : utils::logical(FLERR, arg[iarg + 1], false, lmp);
     } else if (strcmp(kw, "verify") == 0) {
       need(kw, 1);
       verify = utils::logical(FLERR, arg[iarg + 1], false, lmp);
@@ -652,6 +654,7 @@ void FixHFRACFlow::make_throats()
           break;
         }
     }
+    th.dual = h;
     th.len = std::max(h, LEN_FLOOR * th.width);
     th.tm = lambda * th.width / th.len;
     throats.push_back(th);
@@ -766,8 +769,8 @@ void FixHFRACFlow::gradient_samples()
     }
   // a disc on the mirror line of a half-domain scene sees its pores reflected too: its plane
   // is the full domain's (the pressures are symmetric), not one fitted from one side
+  std::vector<char> on(ntag + 1, 0);
   if (mirror_bit) {
-    std::vector<char> on(ntag + 1, 0);
     for (int i = 0; i < atom->nlocal; i++)
       if (atom->mask[i] & mirror_bit) on[atom->tag[i]] = 1;
     MPI_Allreduce(MPI_IN_PLACE, on.data(), on.size(), MPI_CHAR, MPI_MAX, world);
@@ -801,6 +804,98 @@ void FixHFRACFlow::gradient_samples()
     plane_fit_weights(d, w);
     for (int k = lo; k < hi; k++)
       for (int c = 0; c < 3; c++) sample_w[3 * k + c] = w[k - lo][c];
+  }
+  force_samples(on);
+}
+
+/* ----------------------------------------------------------------------
+   the pressure force of each disc as weights on node values. Eq. 10: -grad p pi r^2 from the
+   gradient samples (half of it on the mirror line of a half-domain scene: the half model
+   carries half of what the full one puts on the line). force cell: -(closed integral of p n)
+   over the disc's dual cell, the polygon of the nodes of its pores (the Voronoi cell on a
+   Delaunay lattice) closed along the bonds of the lattice boundary: each throat's dual edge
+   carries the mean pressure of its two nodes, pushing its two discs apart, and a boundary
+   edge's halves carry the boundary's pressure (a closed edge: the pore's own). The forces of
+   a dual edge are equal and opposite, so they add up to the boundary's alone, and a uniform
+   pressure pushes no disc.
+------------------------------------------------------------------------- */
+
+void FixHFRACFlow::force_samples(const std::vector<char> &on_mirror)
+{
+  const tagint ntag = geom.x.size() - 1;
+  struct W {
+    tagint tag;
+    int node;
+    double wx, wy;
+  };
+  std::vector<W> all;
+  if (!cellforce) {
+    std::vector<double> rad(ntag + 1, 0.0);
+    for (int i = 0; i < atom->nlocal; i++)
+      if (atom->tag[i] <= ntag) rad[atom->tag[i]] = atom->radius[i];
+    MPI_Allreduce(MPI_IN_PLACE, rad.data(), rad.size(), MPI_DOUBLE, MPI_MAX, world);
+    for (tagint t = 1; t <= ntag; t++) {
+      const double area = MY_PI * rad[t] * rad[t] * (on_mirror[t] ? 0.5 : 1.0);
+      for (int k = sample_ptr[t]; k < sample_ptr[t + 1]; k++)
+        all.push_back(
+            {t, sample_node[k], -sample_w[3 * k + 1] * area, -sample_w[3 * k + 2] * area});
+    }
+  } else {
+    for (auto &th : throats) {
+      double ex, ey;
+      geom.delta(th.ti, th.tj, ex, ey);
+      ex /= th.width;
+      ey /= th.width;
+      const bool interior = th.b >= 0 && th.b < npores;
+      const int nb = th.b == NOFLOW ? th.a : th.b;    // the pressure beyond the bond
+      // the dual edge (half of it from the node to the bond on the boundary) at the mean
+      // pressure of its two ends, on i outwards along the bond, on j the opposite
+      for (int node : {th.a, nb}) {
+        const double c = 0.5 * th.dual;
+        all.push_back({th.ti, node, -c * ex, -c * ey});
+        all.push_back({th.tj, node, c * ex, c * ey});
+      }
+      if (interior) continue;
+      // the bond on the lattice boundary: each half at the pressure beyond, along the outward
+      // normal (away from the pore's third disc)
+      const auto &t = pore_atoms[th.a];
+      tagint third = t[0];
+      for (int m = 0; m < 3; m++)
+        if (t[m] != th.ti && t[m] != th.tj) third = t[m];
+      double qx, qy;
+      geom.delta(th.ti, third, qx, qy);
+      double nx = ey, ny = -ex;
+      if (nx * qx + ny * qy > 0.0) nx = -nx, ny = -ny;
+      const double h = 0.5 * th.width;
+      for (tagint tag : {th.ti, th.tj}) all.push_back({tag, nb, -h * nx, -h * ny});
+    }
+    std::stable_sort(all.begin(), all.end(), [](const W &a, const W &b) {
+      return a.tag < b.tag;
+    });
+  }
+  force_ptr.assign(ntag + 2, 0);
+  for (auto &w : all) force_ptr[w.tag + 1]++;
+  for (tagint t = 0; t <= ntag; t++) force_ptr[t + 1] += force_ptr[t];
+  force_node.resize(all.size());
+  force_w.resize(2 * all.size());
+  for (size_t k = 0; k < all.size(); k++) {
+    force_node[k] = all[k].node;
+    force_w[2 * k] = all[k].wx;
+    force_w[2 * k + 1] = all[k].wy;
+  }
+}
+
+// the pressure force on the disc of tag t: from the node values v (nullptr: the present
+// pressures and boundary values; else a change of the node values, fixed boundaries unchanged)
+void FixHFRACFlow::disc_force(tagint t, const std::vector<double> *v, double *f) const
+{
+  f[0] = f[1] = 0.0;
+  if (t + 1 >= (tagint) force_ptr.size()) return;
+  for (int k = force_ptr[t]; k < force_ptr[t + 1]; k++) {
+    const int n = force_node[k];
+    const double val = v ? (n >= 0 ? (*v)[n] : 0.0) : node_value(n);
+    f[0] += force_w[2 * k] * val;
+    f[1] += force_w[2 * k + 1] * val;
   }
 }
 
@@ -995,7 +1090,6 @@ void FixHFRACFlow::newton_step(const std::vector<double> &x)
   if (!relaxer || !forceflag) return;
   const double dt = update->dt;
   const tagint ntag = sample_ptr.size() - 2;
-  double *radius = atom->radius;
 
   // A^-1 w, A the scaled matrix of the last solve
   auto inverse = [&](const std::vector<double> &w, std::vector<double> &out) {
@@ -1022,13 +1116,7 @@ void FixHFRACFlow::newton_step(const std::vector<double> &x)
     for (int i = 0; i < atom->nlocal; i++) {
       const tagint t = atom->tag[i];
       if (t > ntag || !(atom->mask[i] & groupbit) || atom->nspecial[i][0] == 0) continue;
-      double g[2] = {0.0, 0.0};
-      for (int k = sample_ptr[t]; k < sample_ptr[t + 1]; k++)
-        if (sample_node[k] >= 0)
-          for (int c = 0; c < 2; c++) g[c] += sample_w[3 * k + 1 + c] * v[sample_node[k]];
-      const double area = force_area(i);
-      floc[2 * t] = -g[0] * area;
-      floc[2 * t + 1] = -g[1] * area;
+      disc_force(t, &v, &floc[2 * t]);
     }
     MPI_Allreduce(floc.data(), fall.data(), floc.size(), MPI_DOUBLE, MPI_SUM, world);
     ok = ok && relaxer->linear_response(fall, du);
@@ -1646,7 +1734,7 @@ void FixHFRACFlow::post_force(int)
     memory->create(peratom, nmax_atom, 5, "hfrac/flow:peratom");
     array_atom = peratom;
   }
-  double **f = atom->f, *radius = atom->radius;
+  double **f = atom->f;
   const tagint ntag = sample_ptr.size() - 2;
   for (int i = 0; i < atom->nlocal; i++) {
     double g[3] = {0.0, 0.0, 0.0};
@@ -1661,21 +1749,14 @@ void FixHFRACFlow::post_force(int)
     // a disc that has lost all its bonds is a loose grain: the skeleton no longer carries a
     // seepage force on it, and a quasi-static relaxation would have no equilibrium for it
     if (forceflag && (atom->mask[i] & groupbit) && atom->nspecial[i][0] > 0) {
-      const double area = force_area(i);
-      f[i][0] -= g[1] * area;
-      f[i][1] -= g[2] * area;
-      peratom[i][3] = -g[1] * area;    // the force applied
-      peratom[i][4] = -g[2] * area;
+      double fp[2];
+      disc_force(t, nullptr, fp);
+      f[i][0] += fp[0];
+      f[i][1] += fp[1];
+      peratom[i][3] = fp[0];    // the force applied
+      peratom[i][4] = fp[1];
     }
   }
-}
-
-// the area the pressure gradient acts on: pi r^2, half of it on the mirror line of a
-// half-domain scene (the half model carries half of what the full one puts on the line)
-double FixHFRACFlow::force_area(int i) const
-{
-  const double a = MY_PI * atom->radius[i] * atom->radius[i];
-  return (atom->mask[i] & mirror_bit) ? 0.5 * a : a;
 }
 
 void FixHFRACFlow::post_run()

@@ -48,7 +48,7 @@ class FixHFRACFlow : public Fix, public HFRAC_NS::RelaxListener {
  protected:
   // keywords
   double lambda, porosity, kmatrix, bres, fstore, p_init, tol;
-  int maxiter, method, resolve, reuse, forceflag, verify, dump_every;
+  int maxiter, method, resolve, reuse, forceflag, cellforce, verify, dump_every;
   double couple_tol;    // coupling with fix hfrac/relax: pressure and aperture change (0: off)
   int couple_max;       // at most this many solves after relaxations per sequence
   std::string pores_file, dump_prefix;
@@ -77,6 +77,7 @@ class FixHFRACFlow : public Fix, public HFRAC_NS::RelaxListener {
     int a, b;                 // nodes; b < 0: NOFLOW, or FIXED - k for fixed-pressure boundary k
     tagint ti, tj;            // the bond it crosses
     double width, len, tm;    // bond length, node distance, matrix conductance
+    double dual;              // unfloored node distance: the dual (Voronoi) edge's length
   };
   std::vector<Throat> throats;
   std::vector<int> node_throat_ptr, node_throat;    // throats of each node
@@ -85,6 +86,10 @@ class FixHFRACFlow : public Fix, public HFRAC_NS::RelaxListener {
   // gradient samples per atom (by tag): node (or FIXED - k) and weights for p, dp/dx, dp/dy
   std::vector<int> sample_ptr, sample_node;
   std::vector<double> sample_w;
+  // the pressure force on each atom (by tag) as a linear map of node values: node (or FIXED -
+  // k) and the two force weights; eq. 10 from the gradient samples, or the dual cell (force cell)
+  std::vector<int> force_ptr, force_node;
+  std::vector<double> force_w;
 
   // state
   std::vector<double> p, p_start, vf, vf_start;    // node pressures, fracture volume per node
@@ -97,7 +102,7 @@ class FixHFRACFlow : public Fix, public HFRAC_NS::RelaxListener {
   int couple_newton;             // Newton steps (else the plain fixed point)
   std::string mirror_group;      // mirror: discs on the line of a half-domain scene
   int mirror_dir, mirror_bit;    // its normal (0 x, 1 y) and the group's bit
-  double force_area(int i) const;
+  void disc_force(tagint t, const std::vector<double> *v, double *f) const;
   std::vector<double> diag_last;    // the diagonal of the last solve's matrix
   std::vector<double> open_dir;     // per throat: opening direction (0 0: closed)
   bigint newton_krylov;             // GMRES iterations of the Newton steps in this run
@@ -138,6 +143,7 @@ class FixHFRACFlow : public Fix, public HFRAC_NS::RelaxListener {
   void check_pores_against_bonds();
   void make_throats();
   void gradient_samples();
+  void force_samples(const std::vector<char> &on_mirror);
   void partition();
   void update_broken_from_bonds();
   void update_apertures();

@@ -1,0 +1,243 @@
+#!/usr/bin/env python3
+"""A straight crack pressurised by fluid, against the plane-strain solutions (issue 11; see
+README.md). Every case builds a square packing, removes the bonds that cross the crack (a
+segment of half-length a along y = centre), feeds fluid into the crack's centre pore through
+fix hfrac/flow (examples/crack/in.crack) and compares with ../../shared/REFERENCE.md.
+
+  sneddon     unbreakable beams, one volume of fluid: the opening profile, the volume and the
+              pressure force on the faces against Sneddon's crack at the measured pressure.
+  toughness   the paper's breakable beams (potentials/huang2013.hfrac) on cracks of several
+              half-lengths: the pressure at which the first beam reaches eq. 3's limit, from the
+              linear response at one pressure (every beam's eq. 3 is a quadratic in the
+              pressure), and K_Ic = p_c sqrt(pi a).
+
+  ./hfrac python examples/crack/crack.py sneddon --a 12 --width 240 --out OUT
+  ./hfrac python examples/crack/crack.py toughness --a 4 6 8 12 --seeds 1 2 3 --out OUT
+
+Each writes OUT/crack.json (keys in README.md) and, for sneddon, OUT/opening.png.
+"""
+import argparse
+import json
+import math
+import os
+import sys
+import time
+
+import numpy as np
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+TOP = os.path.dirname(os.path.dirname(HERE))
+sys.path.insert(0, os.path.join(TOP, "python"))
+from hfrac import run as hrun  # noqa: E402
+from hfrac.network import write_data  # noqa: E402
+from hfrac.packing import pack, write_triangles  # noqa: E402
+
+IN_CRACK = os.path.join(HERE, "in.crack")
+# the lattice's in-plane Young's modulus with the paper's beam constants (Phi 0): uniaxial
+# tension, 5 seeds, 1.279 +- 0.014 (examples/uniaxial/README.md); E' of the 2D lattice
+E_LATTICE = 1.279
+UNBREAKABLE = "kn 1.0 0.1 ratio 0.2 epsc 0.5 0 phic 0.5 0 Phi 0.0 seed {seed}"
+HUANG2013 = "kn 1.0 0.1 ratio 0.2 epsc 0.003 0.0003 phic 0.005 0.0005 Phi 0.0 seed {seed}"
+
+
+def cracked_packing(wd, width, a, seed):
+    """A width x width packing (seed) without the bonds that cross y = width/2 within a of the
+    centre. Returns the data file, the cut bonds (atom IDs i below, j above, crossing x - xc),
+    the reference positions and the mean bond length."""
+    net = pack(width, width, seed=seed)
+    c = 0.5 * width
+    xy, b = net.xy, net.bonds
+    y1, y2 = xy[b[:, 0], 1] - c, xy[b[:, 1], 1] - c
+    crosses = y1 * y2 < 0
+    xs = np.where(crosses, xy[b[:, 0], 0] + (0 - y1) * (xy[b[:, 1], 0] - xy[b[:, 0], 0]) /
+                  np.where(crosses, y2 - y1, 1.0), np.inf) - c
+    cut = crosses & (np.abs(xs) < a)
+    cuts = []
+    for k in np.flatnonzero(cut):
+        i, j = b[k]
+        if xy[i, 1] > xy[j, 1]:
+            i, j = j, i
+        cuts.append((i + 1, j + 1, xs[k]))
+    lengths = np.linalg.norm(xy[b[:, 1]] - xy[b[:, 0]], axis=1)
+    net.bonds = b[~cut]
+    data = os.path.join(wd, "crack.data")
+    write_data(data, net, n_bond_types=2)
+    write_triangles(data + ".triangles", net)
+    return data, np.array(cuts), xy, float(lengths.mean())
+
+
+def run_lmp(wd, data, width, variables):
+    """in.crack in wd; returns the wall time, the thermo rows of the last run (step 0 first)."""
+    args = ["-in", IN_CRACK, "-log", "log.lammps", "-var", "data", data,
+            "-var", "width", str(width), "-var", "xc", str(0.5 * width),
+            "-var", "yc", str(0.5 * width)]
+    for k, v in variables.items():
+        args += ["-var", k, str(v)]
+    p, wall = hrun.lmp(args, wd)
+    if p.returncode != 0:
+        err = [ln for ln in (p.stdout + p.stderr).splitlines() if "ERROR" in ln]
+        raise RuntimeError(f"lmp failed in {wd}: {err[-1] if err else p.stderr[-500:]}")
+    log = open(os.path.join(wd, "log.lammps")).read().split("Step")[-1].splitlines()
+    rows = []
+    for ln in log[1:]:
+        w = ln.split()
+        if not w or not w[0].isdigit():
+            break
+        rows.append([float(v) for v in w])
+    return wall, np.array(rows)
+
+
+def read_dump(path):
+    """rows of a LAMMPS dump (after its ITEM header lines)"""
+    lines = open(path).read().splitlines()
+    start = max(k for k, ln in enumerate(lines) if ln.startswith("ITEM:")) + 1
+    return np.array([[float(v) for v in ln.split()] for ln in lines[start:] if ln.strip()])
+
+
+def openings(wd, cuts, xy0):
+    """per cut bond: the crossing x and the jump of the normal displacement across the crack"""
+    d = read_dump(os.path.join(wd, "final.dump"))
+    pos = {int(r[0]): r[1:3] for r in d}
+    w = []
+    for i, j, _ in cuts:
+        i, j = int(i), int(j)
+        w.append((pos[j][1] - pos[i][1]) - (xy0[j - 1, 1] - xy0[i - 1, 1]))
+    return cuts[:, 2], np.array(w), d
+
+
+def sneddon(a, width, seed, out, force="cell", p_target=1e-3):
+    out = os.path.abspath(out)
+    os.makedirs(out, exist_ok=True)
+    data, cuts, xy0, bond = cracked_packing(out, width, a, seed)
+    dt = 1e6
+    # the volume of Sneddon's crack at about p_target, with as much again for the pores' storage
+    vol = 2.0 * 2.0 * math.pi * p_target * a * a / E_LATTICE
+    wall, rows = run_lmp(out, data, width, {
+        "q": vol / dt, "dt": dt, "force": force, "bc1": UNBREAKABLE.format(seed=seed),
+        "bc2": UNBREAKABLE.format(seed=seed)})
+    # thermo: step time p injected vfrac broken coupling residual
+    p = rows[-1, 2]
+    dv = rows[-1, 4] - rows[0, 4]
+    xs, w, d = openings(out, cuts, xy0)
+    ws = 4.0 * p / E_LATTICE * np.sqrt(np.maximum(a * a - xs ** 2, 0.0))
+    w0 = 4.0 * p * a / E_LATTICE
+    mid = np.abs(xs) < 0.5 * a
+    inner = np.abs(xs) < 0.9 * a
+    upper = d[:, 2] > 0.5 * width
+    res = {
+        "case": "sneddon", "a": a, "width": width, "seed": seed, "force": force,
+        "discs": len(d), "cut_bonds": len(cuts), "mean_bond_length": bond,
+        "bonds_per_half_length": a / bond, "E": E_LATTICE, "pressure": p,
+        "centre_opening_ratio": float(np.mean(w[mid] / ws[mid])),
+        "profile_rms_error": float(np.sqrt(np.mean((w[inner] - ws[inner]) ** 2)) / w0),
+        "volume_ratio": dv / (2.0 * math.pi * p * a * a / E_LATTICE),
+        "face_force_ratio": float(d[upper, 4].sum() / (2.0 * a * p)),
+        "force_sum": float(np.hypot(d[:, 3].sum(), d[:, 4].sum()) / (2.0 * a * p)),
+        "E_from_volume": 2.0 * math.pi * p * a * a / dv,
+        "wall_time_s": wall,
+    }
+    with open(os.path.join(out, "crack.json"), "w") as f:
+        json.dump(res, f, indent=1)
+    try:
+        import matplotlib
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+        o = np.argsort(xs)
+        fig, ax = plt.subplots(figsize=(6, 3.5))
+        xx = np.linspace(-a, a, 400)
+        ax.plot(xx / a, 4 * p / E_LATTICE * np.sqrt(a * a - xx ** 2) / w0, "k-", label="Sneddon")
+        ax.plot(xs[o] / a, w[o] / w0, "o", ms=3, label=f"lattice (force {force})")
+        ax.set_xlabel("x / a")
+        ax.set_ylabel("opening / (4 p a / E')")
+        ax.set_title(f"a = {a} ({a / bond:.0f} bond lengths), {width} x {width}, seed {seed}")
+        ax.legend()
+        fig.tight_layout()
+        fig.savefig(os.path.join(out, "opening.png"), dpi=120)
+        plt.close(fig)
+    except ImportError:
+        pass
+    return res
+
+
+def critical_pressure(bonds, p1):
+    """the pressure at which the first beam reaches tau = 1, from the bonds' strains and
+    rotations at the pressure p1 (linear response: both scale with p; eq. 3 with tensile
+    strain only), and the atom IDs of that beam"""
+    eps, phi = np.maximum(bonds[:, 2], 0.0), np.maximum(np.abs(bonds[:, 3]), np.abs(bonds[:, 4]))
+    A, B = (eps / bonds[:, 6]) ** 2, phi / bonds[:, 7]
+    # A s^2 + B s = 1 for the load factor s = p / p1
+    s = np.where(A > 0, (-B + np.sqrt(B * B + 4 * A)) / (2 * np.where(A > 0, A, 1.0)),
+                 1.0 / np.maximum(B, 1e-300))
+    k = int(np.argmin(s))
+    return p1 * s[k], (int(bonds[k, 0]), int(bonds[k, 1]))
+
+
+def toughness(lengths, seeds, out, width_over_a=20.0, force="cell"):
+    out = os.path.abspath(out)
+    os.makedirs(out, exist_ok=True)
+    cases = []
+    for seed in seeds:
+        for a in lengths:
+            width = round(width_over_a * a)
+            wd = os.path.join(out, f"a{a}_s{seed}")
+            os.makedirs(wd, exist_ok=True)
+            data, cuts, xy0, bond = cracked_packing(wd, width, a, seed)
+            dt, p_target = 1e6, 2e-4
+            vol = 2.0 * 2.0 * math.pi * p_target * a * a / E_LATTICE
+            bc = HUANG2013.format(seed=seed)
+            wall, rows = run_lmp(wd, data, width, {"q": vol / dt, "dt": dt, "force": force,
+                                                   "bc1": bc, "bc2": bc})
+            if rows[-1, 5] > 0:
+                raise RuntimeError(f"{wd}: beams broke at the probe pressure; lower p_target")
+            p1 = rows[-1, 2]
+            bonds = read_dump(os.path.join(wd, "bonds.dump"))[:, 1:]
+            pc, beam = critical_pressure(bonds, p1)
+            d = read_dump(os.path.join(wd, "final.dump"))
+            pos = {int(r[0]): r[1:3] for r in d}
+            mid = 0.5 * (np.array(pos[beam[0]]) + np.array(pos[beam[1]])) - 0.5 * width
+            cases.append({"a": a, "seed": seed, "width": width, "bonds_per_half_length": a / bond,
+                          "p_probe": p1, "p_c": pc, "K_Ic": pc * math.sqrt(math.pi * a),
+                          "first_beam": beam, "first_beam_x": float(mid[0]),
+                          "first_beam_y": float(mid[1]), "wall_time_s": wall})
+            print(f"a {a} seed {seed}: p_c {pc:.4e}, K_Ic {cases[-1]['K_Ic']:.4e} "
+                  f"(first beam at x {mid[0]:+.2f}, y {mid[1]:+.2f}), {wall:.1f} s", flush=True)
+    kic = np.array([c["K_Ic"] for c in cases])
+    per_a = {}
+    for a in lengths:
+        k = np.array([c["K_Ic"] for c in cases if c["a"] == a])
+        per_a[str(a)] = {"mean": float(k.mean()), "sd": float(k.std(ddof=1)) if len(k) > 1 else 0.0}
+    # a fit p_c = K / sqrt(pi (a + da)): a tip da beyond the cut (least squares in 1 / p_c^2)
+    a_arr = np.array([c["a"] for c in cases], float)
+    pc_arr = np.array([c["p_c"] for c in cases])
+    slope, icpt = np.polyfit(a_arr, 1.0 / pc_arr ** 2, 1)
+    res = {"case": "toughness", "force": force, "width_over_a": width_over_a, "cases": cases,
+           "K_Ic_mean": float(kic.mean()), "K_Ic_sd": float(kic.std(ddof=1)),
+           "K_Ic_by_length": per_a,
+           "fit_K_Ic": float(math.sqrt(math.pi / slope)), "fit_tip_shift": float(icpt / slope)}
+    with open(os.path.join(out, "crack.json"), "w") as f:
+        json.dump(res, f, indent=1)
+    return res
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("case", choices=["sneddon", "toughness"])
+    ap.add_argument("--a", type=float, nargs="+", default=[12.0])
+    ap.add_argument("--width", type=float, default=None, help="default 20 a")
+    ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument("--seeds", type=int, nargs="+", default=[1, 2, 3])
+    ap.add_argument("--force", default="cell", choices=["cell", "yes"])
+    ap.add_argument("--out", default="crack_out")
+    a = ap.parse_args(argv)
+    t = time.perf_counter()
+    if a.case == "sneddon":
+        width = a.width or 20 * a.a[0]
+        res = sneddon(a.a[0], width, a.seed, a.out, a.force)
+    else:
+        res = toughness(a.a, a.seeds, a.out, (a.width or 20.0), a.force)
+    print(json.dumps({k: v for k, v in res.items() if k != "cases"}, indent=1))
+    print(f"{time.perf_counter() - t:.1f} s -> {a.out}")
+
+
+if __name__ == "__main__":
+    main()
