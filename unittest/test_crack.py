@@ -25,3 +25,46 @@ def test_sneddon_opening_volume_and_face_force(tmp):
     assert 1.0 < r["face_force_ratio"] < 1.1
     assert r["force_sum"] < 1e-10
     assert r["profile_rms_error"] < 0.08
+
+
+def test_toughness_first_break_where_the_linear_response_says(tmp):
+    # case toughness finds the pressure of the first break from one probe below it, every
+    # beam's eq. 3 being quadratic in a load that the network carries linearly. Check it: 3 %
+    # less volume than the predicted critical one breaks nothing, 3 % more breaks that beam
+    # first (a = 4 in 80 x 80, the path's beams only)
+    r = crack.toughness([4.0], [1], str(tmp / "probe"), guided=True)
+    c = r["cases"][0]
+    assert c["p_c"] > c["p_probe"]
+    # the tip's stress intensity at the first break is the lattice's: of the order of
+    # E eps_c sqrt(bond length) (REFERENCE.md; measured 4.0-5.9e-3 over seeds and lengths)
+    assert 2e-3 < c["K_Ic"] < 1e-2
+    wd = tmp / "probe" / "a4.0_s1"
+    data = str(wd / "crack.data")
+    v_c = crack.probe_volume(4.0) * c["p_c"] / c["p_probe"]
+    for f, broken in ((0.97, False), (1.03, True)):
+        out = tmp / f"v{f}"
+        out.mkdir()
+        _, rows = crack.inject(str(out), data, 80.0, 1, f * v_c, True)
+        assert (rows[-1, 5] > 0) == broken, (f, rows[-1])
+        if broken:
+            import numpy as np
+            first = np.loadtxt(out / "breaks.txt", comments="#", ndmin=2)[0]
+            assert (int(first[1]), int(first[2])) == tuple(sorted(c["first_beam"]))
+
+
+def test_kgd_toughness_regime(tmp):
+    # a crack cut to a0 = 4, guided along its line, fed at a constant rate, impermeable matrix,
+    # fracture conductance high enough for the toughness regime (K_m > 4): it grows from its
+    # cut in stick-slip (arrested at strong beams while the pressure builds up). Against the K
+    # vertex with the toughness it propagates against (K_I = p sqrt(pi L) in the states it
+    # advances from) the late half of the run is within 15 % on half-length and pressure in the
+    # mean (measured 7 %), and that toughness lies above the initiation toughness of a pre-cut
+    # tip (the path's strongest beams set it: measured 1.5 x) and below twice it. Leak-off is
+    # negligible (the matrix is impermeable: under 2 % of the injected volume)
+    r = crack.kgd(4.0, 80.0, 1, str(tmp), crack.K_IC_GUIDED, steps=20)
+    assert r["K_m"] > 4
+    h = r["history"]
+    assert h[-1]["broken"] >= 10 and h[-1]["L"] > 1.5 * 4.0
+    assert max(x["leak_fraction"] for x in h) < 0.02
+    assert 1.0 * crack.K_IC_GUIDED < r["K_prop"] < 2.0 * crack.K_IC_GUIDED
+    assert abs(r["L_error_mean_Kprop"]) < 0.15 and abs(r["p_error_mean_Kprop"]) < 0.15

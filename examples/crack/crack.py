@@ -37,13 +37,16 @@ IN_CRACK = os.path.join(HERE, "in.crack")
 # tension, 5 seeds, 1.279 +- 0.014 (examples/uniaxial/README.md); E' of the 2D lattice
 E_LATTICE = 1.279
 UNBREAKABLE = "kn 1.0 0.1 ratio 0.2 epsc 0.5 0 phic 0.5 0 Phi 0.0 seed {seed}"
+# K_Ic of the guided path (case toughness --guided, README.md)
+K_IC_GUIDED = 4.5e-3
 HUANG2013 = "kn 1.0 0.1 ratio 0.2 epsc 0.003 0.0003 phic 0.005 0.0005 Phi 0.0 seed {seed}"
 
 
-def cracked_packing(wd, width, a, seed):
+def cracked_packing(wd, width, a, seed, guided=False):
     """A width x width packing (seed) without the bonds that cross y = width/2 within a of the
-    centre. Returns the data file, the cut bonds (atom IDs i below, j above, crossing x - xc),
-    the reference positions and the mean bond length."""
+    centre; guided: the other bonds that cross that line are of type 2 (the crack's path), all
+    others of type 1. Returns the data file, the cut bonds (atom IDs i below, j above, crossing
+    x - xc), the reference positions and the mean bond length."""
     net = pack(width, width, seed=seed)
     c = 0.5 * width
     xy, b = net.xy, net.bonds
@@ -59,15 +62,16 @@ def cracked_packing(wd, width, a, seed):
             i, j = j, i
         cuts.append((i + 1, j + 1, xs[k]))
     lengths = np.linalg.norm(xy[b[:, 1]] - xy[b[:, 0]], axis=1)
+    types = np.where(crosses & guided, 2, 1)[~cut]
     net.bonds = b[~cut]
     data = os.path.join(wd, "crack.data")
-    write_data(data, net, n_bond_types=2)
+    write_data(data, net, bond_types=types, n_bond_types=2)
     write_triangles(data + ".triangles", net)
     return data, np.array(cuts), xy, float(lengths.mean())
 
 
 def run_lmp(wd, data, width, variables):
-    """in.crack in wd; returns the wall time, the thermo rows of the last run (step 0 first)."""
+    """in.crack in wd; returns the wall time and the thermo rows by step (step 0 first)."""
     args = ["-in", IN_CRACK, "-log", "log.lammps", "-var", "data", data,
             "-var", "width", str(width), "-var", "xc", str(0.5 * width),
             "-var", "yc", str(0.5 * width)]
@@ -77,14 +81,14 @@ def run_lmp(wd, data, width, variables):
     if p.returncode != 0:
         err = [ln for ln in (p.stdout + p.stderr).splitlines() if "ERROR" in ln]
         raise RuntimeError(f"lmp failed in {wd}: {err[-1] if err else p.stderr[-500:]}")
-    log = open(os.path.join(wd, "log.lammps")).read().split("Step")[-1].splitlines()
-    rows = []
-    for ln in log[1:]:
-        w = ln.split()
-        if not w or not w[0].isdigit():
-            break
-        rows.append([float(v) for v in w])
-    return wall, np.array(rows)
+    rows = {}
+    for block in open(os.path.join(wd, "log.lammps")).read().split("   Step")[1:]:
+        for ln in block.splitlines()[1:]:
+            w = ln.split()
+            if not w or not w[0].isdigit():
+                break
+            rows[int(w[0])] = [float(v) for v in w]
+    return wall, np.array([rows[k] for k in sorted(rows)])
 
 
 def read_dump(path):
@@ -113,7 +117,7 @@ def sneddon(a, width, seed, out, force="cell", p_target=1e-3):
     # the volume of Sneddon's crack at about p_target, with as much again for the pores' storage
     vol = 2.0 * 2.0 * math.pi * p_target * a * a / E_LATTICE
     wall, rows = run_lmp(out, data, width, {
-        "q": vol / dt, "dt": dt, "force": force, "bc1": UNBREAKABLE.format(seed=seed),
+        "q": vol / dt, "dt": dt, "steps": 0, "force": force, "bc1": UNBREAKABLE.format(seed=seed),
         "bc2": UNBREAKABLE.format(seed=seed)})
     # thermo: step time p injected vfrac broken coupling residual
     p = rows[-1, 2]
@@ -172,7 +176,22 @@ def critical_pressure(bonds, p1):
     return p1 * s[k], (int(bonds[k, 0]), int(bonds[k, 1]))
 
 
-def toughness(lengths, seeds, out, width_over_a=20.0, force="cell"):
+def probe_volume(a, p_target=2e-4):
+    """about twice the volume of Sneddon's crack at p_target (half of it fills the pores)"""
+    return 2.0 * 2.0 * math.pi * p_target * a * a / E_LATTICE
+
+
+def inject(wd, data, width, seed, vol, guided, force="cell"):
+    """one long step that injects vol into the crack, the paper's breakable beams (only the
+    path's if guided); returns the wall time and the thermo rows"""
+    dt = 1e6
+    bc = HUANG2013.format(seed=seed)
+    bc1 = UNBREAKABLE.format(seed=seed) if guided else bc
+    return run_lmp(wd, data, width, {"q": vol / dt, "dt": dt, "steps": 0, "force": force,
+                                     "bc1": bc1, "bc2": bc})
+
+
+def toughness(lengths, seeds, out, width_over_a=20.0, force="cell", guided=False):
     out = os.path.abspath(out)
     os.makedirs(out, exist_ok=True)
     cases = []
@@ -181,12 +200,9 @@ def toughness(lengths, seeds, out, width_over_a=20.0, force="cell"):
             width = round(width_over_a * a)
             wd = os.path.join(out, f"a{a}_s{seed}")
             os.makedirs(wd, exist_ok=True)
-            data, cuts, xy0, bond = cracked_packing(wd, width, a, seed)
-            dt, p_target = 1e6, 2e-4
-            vol = 2.0 * 2.0 * math.pi * p_target * a * a / E_LATTICE
-            bc = HUANG2013.format(seed=seed)
-            wall, rows = run_lmp(wd, data, width, {"q": vol / dt, "dt": dt, "force": force,
-                                                   "bc1": bc, "bc2": bc})
+            data, cuts, xy0, bond = cracked_packing(wd, width, a, seed, guided)
+            vol = probe_volume(a)
+            wall, rows = inject(wd, data, width, seed, vol, guided, force)
             if rows[-1, 5] > 0:
                 raise RuntimeError(f"{wd}: beams broke at the probe pressure; lower p_target")
             p1 = rows[-1, 2]
@@ -209,32 +225,156 @@ def toughness(lengths, seeds, out, width_over_a=20.0, force="cell"):
     # a fit p_c = K / sqrt(pi (a + da)): a tip da beyond the cut (least squares in 1 / p_c^2)
     a_arr = np.array([c["a"] for c in cases], float)
     pc_arr = np.array([c["p_c"] for c in cases])
-    slope, icpt = np.polyfit(a_arr, 1.0 / pc_arr ** 2, 1)
-    res = {"case": "toughness", "force": force, "width_over_a": width_over_a, "cases": cases,
-           "K_Ic_mean": float(kic.mean()), "K_Ic_sd": float(kic.std(ddof=1)),
+    slope, icpt = np.polyfit(a_arr, 1.0 / pc_arr ** 2, 1) if len(set(lengths)) > 1 else (0, 0)
+    res = {"case": "toughness", "force": force, "guided": guided, "width_over_a": width_over_a,
+           "cases": cases,
+           "K_Ic_mean": float(kic.mean()), "K_Ic_sd": float(kic.std(ddof=1)) if len(kic) > 1 else 0.0,
            "K_Ic_by_length": per_a,
-           "fit_K_Ic": float(math.sqrt(math.pi / slope)), "fit_tip_shift": float(icpt / slope)}
+           "fit_K_Ic": float(math.sqrt(math.pi / slope)) if slope > 0 else None,
+           "fit_tip_shift": float(icpt / slope) if slope > 0 else None}
     with open(os.path.join(out, "crack.json"), "w") as f:
         json.dump(res, f, indent=1)
     return res
 
 
+# the toughness-dominated (K) vertex of the KGD fracture (REFERENCE.md): half-length, inlet
+# opening and the uniform net pressure for a total rate Q0 into both wings
+def k_vertex(t, E, K, Q0):
+    Kp = 4.0 * math.sqrt(2.0 / math.pi) * K
+    return (0.932388 * (E * Q0 * t / Kp) ** (2.0 / 3.0),
+            0.682784 * (Kp * Kp * Q0 * t / (E * E)) ** (1.0 / 3.0),
+            0.183074 * (Kp ** 4 / (E * Q0 * t)) ** (1.0 / 3.0))
+
+
+def kgd(a0, width, seed, out, K_Ic, steps=40, vmax=None, lam=1e-8, km=1e-18, force="cell"):
+    """A crack cut to half-length a0, guided along y = centre (only the beams that cross it can
+    break, with the paper's constants), fed at a constant rate at its centre, impermeable
+    matrix, no confinement; half-length (from the broken beams, mean of the two wings), inlet
+    opening and pressure against time, against the K vertex with the toughness K_Ic measured
+    on the same kind of path (case toughness --guided)."""
+    out = os.path.abspath(out)
+    os.makedirs(out, exist_ok=True)
+    data, cuts, xy0, bond = cracked_packing(out, width, a0, seed, guided=True)
+    # the volume of a static crack at the toughness, from a0 to about 0.3 of the half-width
+    lmax = 0.3 * 0.5 * width
+    vmax = vmax or 2.0 * math.sqrt(math.pi) * K_Ic * lmax ** 1.5 / E_LATTICE
+    dt = 1.0
+    q = vmax / (steps * dt)
+    bc = HUANG2013.format(seed=seed)
+    wall, rows = run_lmp(out, data, width, {
+        "q": q, "dt": dt, "steps": steps - 1, "force": force, "lam": lam,
+        "km": km, "por": 0.1, "bc1": UNBREAKABLE.format(seed=seed), "bc2": bc,
+        "maxiter": 100, "couple": 1e-6})
+    st = np.loadtxt(os.path.join(out, "steps.txt"), ndmin=2)
+    # one row per step (fix print also writes at the setup of each run)
+    _, keep = np.unique(st[::-1, 0], return_index=True)
+    st = st[::-1][keep]
+    st = st[st[:, 0] > 0]
+    br = np.loadtxt(os.path.join(out, "breaks.txt"), comments="#", ndmin=2)
+    t, p, inj, matrix, vfrac = st[:, 0], st[:, 1], st[:, 2], st[:, 3], st[:, 4]
+    c = 0.5 * width
+    tip_r, tip_l = cuts[:, 2].max(), -cuts[:, 2].min()
+    hist = []
+    step_of = np.arange(1, len(t) + 1)
+    for k, tk in enumerate(t):
+        done = br[br[:, 0] <= step_of[k]] if len(br) else br
+        xr = done[:, 4] - c if len(done) else np.array([])
+        lr = max([tip_r] + list(xr[xr > 0]))
+        ll = max([tip_l] + list(-xr[xr < 0]))
+        L = 0.5 * (lr + ll)
+        Lk, w0k, pk = k_vertex(tk, E_LATTICE, K_Ic, q)
+        hist.append({"t": float(tk), "L": float(L), "p": float(p[k]), "L_K": Lk, "p_K": pk,
+                     "w0_K": w0k, "broken": int(st[k, 5]), "leak_fraction":
+                     float(matrix[k] / max(inj[k], 1e-300))})
+    xs, w, _ = openings(out, cuts, xy0)
+    w_inlet = float(np.mean(w[np.abs(xs) < 1.0]))
+    # the toughness the crack propagates against: K_I = p sqrt(pi L) in the states that the
+    # next step's breaks advance from (the crack arrested at its strongest point so far)
+    k_adv = [h["p"] * math.sqrt(math.pi * h["L"]) for h, nxt in zip(hist, hist[1:])
+             if nxt["broken"] > h["broken"] and h["L"] > 1.5 * a0]
+    K_prop = float(np.mean(k_adv)) if k_adv else None
+    # errors over the second half of the run (the crack well past its cut length), against
+    # the K vertex with the initiation toughness K_Ic and with K_prop
+    late = [h for h in hist[len(hist) // 2:] if h["L"] > 1.5 * a0]
+    eL = [h["L"] / h["L_K"] - 1 for h in late]
+    ep = [h["p"] / h["p_K"] - 1 for h in late]
+    eLp, epp = [], []
+    if K_prop:
+        for h in late:
+            Lk, _, pk = k_vertex(h["t"], E_LATTICE, K_prop, q)
+            eLp.append(h["L"] / Lk - 1)
+            epp.append(h["p"] / pk - 1)
+    # L ~ t^alpha over the late phase (2/3 at the vertex)
+    tl = np.array([h["t"] for h in late])
+    alpha = float(np.polyfit(np.log(tl), np.log([h["L"] for h in late]), 1)[0]) \
+        if len(late) > 2 else None
+    res = {"case": "kgd", "regime": "toughness", "a0": a0, "width": width, "seed": seed,
+           "K_Ic": K_Ic, "E": E_LATTICE, "Q0": q, "mu_prime": 12.0 * km / lam,
+           "K_m": 4.0 * math.sqrt(2.0 / math.pi) * K_Ic *
+           (E_LATTICE ** 3 * 12.0 * km / lam * q) ** -0.25,
+           "bonds_per_half_length_end": hist[-1]["L"] / bond,
+           "L_error_mean": float(np.mean(eL)) if eL else None,
+           "L_error_max": float(np.max(np.abs(eL))) if eL else None,
+           "p_error_mean": float(np.mean(ep)) if ep else None,
+           "p_error_max": float(np.max(np.abs(ep))) if ep else None,
+           "K_prop": K_prop, "K_prop_sd": float(np.std(k_adv, ddof=1)) if len(k_adv) > 1 else None,
+           "advances": len(k_adv),
+           "L_error_mean_Kprop": float(np.mean(eLp)) if eLp else None,
+           "p_error_mean_Kprop": float(np.mean(epp)) if epp else None,
+           "p_error_max_Kprop": float(np.max(np.abs(epp))) if epp else None,
+           "L_exponent": alpha,
+           "w_inlet_end": w_inlet, "w0_K_end": hist[-1]["w0_K"],
+           "w_inlet_error_end": w_inlet / hist[-1]["w0_K"] - 1,
+           "history": hist, "wall_time_s": wall}
+    with open(os.path.join(out, "crack.json"), "w") as f:
+        json.dump(res, f, indent=1)
+    try:
+        import matplotlib
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+        tt = np.array([h["t"] for h in hist])
+        fig, ax = plt.subplots(1, 2, figsize=(9, 3.5))
+        ax[0].plot(tt, [h["L"] for h in hist], "o", ms=3, label="lattice")
+        ax[0].plot(tt, [h["L_K"] for h in hist], "k-", label="K vertex")
+        ax[0].set_xlabel("t")
+        ax[0].set_ylabel("half-length L")
+        ax[0].legend()
+        ax[1].plot(tt, [h["p"] for h in hist], "o", ms=3, label="lattice")
+        ax[1].plot(tt, [h["p_K"] for h in hist], "k-", label="K vertex")
+        ax[1].set_xlabel("t")
+        ax[1].set_ylabel("net pressure")
+        ax[1].set_ylim(0, 2 * max(h["p_K"] for h in hist[len(hist) // 4:]))
+        fig.suptitle(f"KGD, toughness regime: a0 = {a0}, {width} x {width}, seed {seed}")
+        fig.tight_layout()
+        fig.savefig(os.path.join(out, "kgd.png"), dpi=120)
+        plt.close(fig)
+    except ImportError:
+        pass
+    return res
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("case", choices=["sneddon", "toughness"])
+    ap.add_argument("case", choices=["sneddon", "toughness", "kgd"])
     ap.add_argument("--a", type=float, nargs="+", default=[12.0])
     ap.add_argument("--width", type=float, default=None, help="default 20 a")
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--seeds", type=int, nargs="+", default=[1, 2, 3])
     ap.add_argument("--force", default="cell", choices=["cell", "yes"])
+    ap.add_argument("--guided", action="store_true", help="toughness: only the path's beams break")
+    ap.add_argument("--K", type=float, default=None, help="kgd: K_Ic (default: measured, guided)")
+    ap.add_argument("--steps", type=int, default=40)
     ap.add_argument("--out", default="crack_out")
     a = ap.parse_args(argv)
     t = time.perf_counter()
     if a.case == "sneddon":
         width = a.width or 20 * a.a[0]
         res = sneddon(a.a[0], width, a.seed, a.out, a.force)
+    elif a.case == "toughness":
+        res = toughness(a.a, a.seeds, a.out, (a.width or 20.0), a.force, a.guided)
     else:
-        res = toughness(a.a, a.seeds, a.out, (a.width or 20.0), a.force)
+        width = a.width or 40 * a.a[0]
+        res = kgd(a.a[0], width, a.seed, a.out, a.K or K_IC_GUIDED, a.steps, force=a.force)
     print(json.dumps({k: v for k, v in res.items() if k != "cases"}, indent=1))
     print(f"{time.perf_counter() - t:.1f} s -> {a.out}")
 

@@ -354,6 +354,16 @@ void FixHFRACFlow::pre_force(int)
   step_couple = 0;
   last_solve_relaxed = couple_done = false;
   solve();
+  /* Until a secant compliance is known (the first step of a run, beta 0), the solve sees no
+     fracture storage change: a pre-cut crack fed at a rate then gets the whole step's volume in
+     its pores' matrix storage, a pressure hundreds of times the coupled one, and the first
+     relaxation under it leaves the linear range (examples/crack: it stopped above tol). A
+     Newton step on the coupled system from the pressures the geometry is in equilibrium with
+     (those of the last step) predicts the fracture volume the pressure opens. */
+  if (couple_tol > 0.0 && couple_newton && std::all_of(beta.begin(), beta.end(), [](double b) {
+        return b == 0.0;
+      }))
+    newton_step(p_start);
 }
 
 /* ----------------------------------------------------------------------
@@ -1230,8 +1240,9 @@ void FixHFRACFlow::update_apertures()
     const double d = std::sqrt(dx * dx + dy * dy);
     mine.push_back(t);
     mine.push_back(std::max(d - throats[t].width, 0.0) + bres);
-    // the opening direction of an open throat (d > d0), else 0: the aperture's derivative
-    const bool open = d > throats[t].width;
+    // the opening direction of an open throat (d >= d0: a cut bond at its stress-free length
+    // opens under pressure), else 0: the aperture's derivative
+    const bool open = d >= throats[t].width;
     mine.push_back(open ? dx / d : 0.0);
     mine.push_back(open ? dy / d : 0.0);
   }
