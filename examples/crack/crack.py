@@ -246,25 +246,43 @@ def k_vertex(t, E, K, Q0):
             0.183074 * (Kp ** 4 / (E * Q0 * t)) ** (1.0 / 3.0))
 
 
-def kgd(a0, width, seed, out, K_Ic, steps=40, vmax=None, lam=1e-8, km=1e-18, force="cell"):
+# the viscosity-dominated (M) vertex, zero lag (REFERENCE.md): half-length, inlet opening and
+# inlet net pressure
+def m_vertex(t, E, mu, Q0):
+    return (0.6152 * (E * Q0 ** 3 * t ** 4 / mu) ** (1.0 / 6.0),
+            1.133 * (mu * Q0 ** 3 * t * t / E) ** (1.0 / 6.0),
+            0.545 * (mu * E * E / t) ** (1.0 / 3.0))
+
+
+def kgd(a0, width, seed, out, K_Ic, steps=40, K_m=None, lam=1e-8, force="cell"):
     """A crack cut to half-length a0, guided along y = centre (only the beams that cross it can
     break, with the paper's constants), fed at a constant rate at its centre, impermeable
     matrix, no confinement; half-length (from the broken beams, mean of the two wings), inlet
     opening and pressure against time, against the K vertex with the toughness K_Ic measured
-    on the same kind of path (case toughness --guided)."""
+    on the same kind of path (case toughness --guided) and against the M vertex. K_m None: the
+    toughness regime (fracture conductance lambda / kmatrix 1e10, K_m about 5); else the rate
+    and viscosity mu' = 12 kmatrix fstore / lambda that give this K_m (with K_Ic) and an M
+    vertex reaching the same length at the end."""
     out = os.path.abspath(out)
     os.makedirs(out, exist_ok=True)
     data, cuts, xy0, bond = cracked_packing(out, width, a0, seed, guided=True)
-    # the volume of a static crack at the toughness, from a0 to about 0.3 of the half-width
+    # grown to about 0.3 of the half-width at the end
     lmax = 0.3 * 0.5 * width
-    vmax = vmax or 2.0 * math.sqrt(math.pi) * K_Ic * lmax ** 1.5 / E_LATTICE
     dt = 1.0
-    q = vmax / (steps * dt)
+    Kp = 4.0 * math.sqrt(2.0 / math.pi) * K_Ic
+    if K_m is None:
+        km = lam * 1e-10
+        q = 2.0 * math.sqrt(math.pi) * K_Ic * lmax ** 1.5 / E_LATTICE / (steps * dt)
+    else:
+        P = (Kp / K_m) ** 4 / E_LATTICE ** 3    # mu' Q0
+        q = ((lmax / 0.6152) ** 6 * P / (E_LATTICE * (steps * dt) ** 4)) ** 0.25
+        km = lam * P / q / 12.0
+    mu = 12.0 * km / lam
     bc = HUANG2013.format(seed=seed)
     wall, rows = run_lmp(out, data, width, {
         "q": q, "dt": dt, "steps": steps - 1, "force": force, "lam": lam,
         "km": km, "por": 0.1, "bc1": UNBREAKABLE.format(seed=seed), "bc2": bc,
-        "maxiter": 100, "couple": 1e-6})
+        "maxiter": 100, "couple": 1e-6, "tol": 1e-10 if K_m is None else 1e-8})
     st = np.loadtxt(os.path.join(out, "steps.txt"), ndmin=2)
     # one row per step (fix print also writes at the setup of each run)
     _, keep = np.unique(st[::-1, 0], return_index=True)
@@ -283,9 +301,10 @@ def kgd(a0, width, seed, out, K_Ic, steps=40, vmax=None, lam=1e-8, km=1e-18, for
         ll = max([tip_l] + list(-xr[xr < 0]))
         L = 0.5 * (lr + ll)
         Lk, w0k, pk = k_vertex(tk, E_LATTICE, K_Ic, q)
+        Lm, w0m, pm = m_vertex(tk, E_LATTICE, mu, q)
         hist.append({"t": float(tk), "L": float(L), "p": float(p[k]), "L_K": Lk, "p_K": pk,
-                     "w0_K": w0k, "broken": int(st[k, 5]), "leak_fraction":
-                     float(matrix[k] / max(inj[k], 1e-300))})
+                     "w0_K": w0k, "L_M": Lm, "p_M": pm, "w0_M": w0m, "broken": int(st[k, 5]),
+                     "leak_fraction": float(matrix[k] / max(inj[k], 1e-300))})
     xs, w, _ = openings(out, cuts, xy0)
     w_inlet = float(np.mean(w[np.abs(xs) < 1.0]))
     # the toughness the crack propagates against: K_I = p sqrt(pi L) in the states that the
@@ -308,10 +327,14 @@ def kgd(a0, width, seed, out, K_Ic, steps=40, vmax=None, lam=1e-8, km=1e-18, for
     tl = np.array([h["t"] for h in late])
     alpha = float(np.polyfit(np.log(tl), np.log([h["L"] for h in late]), 1)[0]) \
         if len(late) > 2 else None
-    res = {"case": "kgd", "regime": "toughness", "a0": a0, "width": width, "seed": seed,
-           "K_Ic": K_Ic, "E": E_LATTICE, "Q0": q, "mu_prime": 12.0 * km / lam,
-           "K_m": 4.0 * math.sqrt(2.0 / math.pi) * K_Ic *
-           (E_LATTICE ** 3 * 12.0 * km / lam * q) ** -0.25,
+    eLm = [h["L"] / h["L_M"] - 1 for h in late]
+    epm = [h["p"] / h["p_M"] - 1 for h in late]
+    res = {"case": "kgd", "regime": "toughness" if K_m is None else f"K_m {K_m}", "a0": a0,
+           "width": width, "seed": seed,
+           "K_Ic": K_Ic, "E": E_LATTICE, "Q0": q, "mu_prime": mu,
+           "K_m": Kp * (E_LATTICE ** 3 * mu * q) ** -0.25,
+           "L_error_mean_M": float(np.mean(eLm)) if eLm else None,
+           "p_error_mean_M": float(np.mean(epm)) if epm else None,
            "bonds_per_half_length_end": hist[-1]["L"] / bond,
            "L_error_mean": float(np.mean(eL)) if eL else None,
            "L_error_max": float(np.max(np.abs(eL))) if eL else None,
@@ -323,8 +346,9 @@ def kgd(a0, width, seed, out, K_Ic, steps=40, vmax=None, lam=1e-8, km=1e-18, for
            "p_error_mean_Kprop": float(np.mean(epp)) if epp else None,
            "p_error_max_Kprop": float(np.max(np.abs(epp))) if epp else None,
            "L_exponent": alpha,
-           "w_inlet_end": w_inlet, "w0_K_end": hist[-1]["w0_K"],
+           "w_inlet_end": w_inlet, "w0_K_end": hist[-1]["w0_K"], "w0_M_end": hist[-1]["w0_M"],
            "w_inlet_error_end": w_inlet / hist[-1]["w0_K"] - 1,
+           "w_inlet_error_end_M": w_inlet / hist[-1]["w0_M"] - 1,
            "history": hist, "wall_time_s": wall}
     with open(os.path.join(out, "crack.json"), "w") as f:
         json.dump(res, f, indent=1)
@@ -335,16 +359,22 @@ def kgd(a0, width, seed, out, K_Ic, steps=40, vmax=None, lam=1e-8, km=1e-18, for
         tt = np.array([h["t"] for h in hist])
         fig, ax = plt.subplots(1, 2, figsize=(9, 3.5))
         ax[0].plot(tt, [h["L"] for h in hist], "o", ms=3, label="lattice")
-        ax[0].plot(tt, [h["L_K"] for h in hist], "k-", label="K vertex")
+        ax[0].plot(tt, [h["L_K"] for h in hist], "k-", label="K vertex, K_Ic")
+        if K_prop:
+            kp = [k_vertex(x, E_LATTICE, K_prop, q) for x in tt]
+            ax[0].plot(tt, [v[0] for v in kp], "k--", label="K vertex, K_prop")
+            ax[1].plot(tt, [v[2] for v in kp], "k--", label="K vertex, K_prop")
         ax[0].set_xlabel("t")
         ax[0].set_ylabel("half-length L")
         ax[0].legend()
         ax[1].plot(tt, [h["p"] for h in hist], "o", ms=3, label="lattice")
-        ax[1].plot(tt, [h["p_K"] for h in hist], "k-", label="K vertex")
+        ax[1].plot(tt, [h["p_K"] for h in hist], "k-", label="K vertex, K_Ic")
+        ax[0].plot(tt, [h["L_M"] for h in hist], "r-", label="M vertex")
+        ax[1].plot(tt, [h["p_M"] for h in hist], "r-", label="M vertex")
         ax[1].set_xlabel("t")
         ax[1].set_ylabel("net pressure")
-        ax[1].set_ylim(0, 2 * max(h["p_K"] for h in hist[len(hist) // 4:]))
-        fig.suptitle(f"KGD, toughness regime: a0 = {a0}, {width} x {width}, seed {seed}")
+        ax[1].set_ylim(0, 2 * max(max(h["p_K"], h["p_M"], h["p"]) for h in hist[len(hist) // 4:]))
+        fig.suptitle(f"KGD, K_m = {res['K_m']:.2g}: a0 = {a0}, {width} x {width}, seed {seed}")
         fig.tight_layout()
         fig.savefig(os.path.join(out, "kgd.png"), dpi=120)
         plt.close(fig)
@@ -364,6 +394,8 @@ def main(argv=None):
     ap.add_argument("--guided", action="store_true", help="toughness: only the path's beams break")
     ap.add_argument("--K", type=float, default=None, help="kgd: K_Ic (default: measured, guided)")
     ap.add_argument("--steps", type=int, default=40)
+    ap.add_argument("--Km", type=float, default=None,
+                    help="kgd: the dimensionless toughness (default: the toughness regime, about 5)")
     ap.add_argument("--out", default="crack_out")
     a = ap.parse_args(argv)
     t = time.perf_counter()
@@ -374,7 +406,7 @@ def main(argv=None):
         res = toughness(a.a, a.seeds, a.out, (a.width or 20.0), a.force, a.guided)
     else:
         width = a.width or 40 * a.a[0]
-        res = kgd(a.a[0], width, a.seed, a.out, a.K or K_IC_GUIDED, a.steps, force=a.force)
+        res = kgd(a.a[0], width, a.seed, a.out, a.K or K_IC_GUIDED, a.steps, a.Km, force=a.force)
     print(json.dumps({k: v for k, v in res.items() if k != "cases"}, indent=1))
     print(f"{time.perf_counter() - t:.1f} s -> {a.out}")
 
