@@ -39,7 +39,14 @@ E_LATTICE = 1.279
 UNBREAKABLE = "kn 1.0 0.1 ratio 0.2 epsc 0.5 0 phic 0.5 0 Phi 0.0 seed {seed}"
 # K_Ic of the guided path (case toughness --guided, README.md)
 K_IC_GUIDED = 4.5e-3
+K_IC_UNIFORM = 4.4e-3    # the same with --uniform
 HUANG2013 = "kn 1.0 0.1 ratio 0.2 epsc 0.003 0.0003 phic 0.005 0.0005 Phi 0.0 seed {seed}"
+# a path of beams with the mean thresholds and no spread (the lattice's geometry alone varies)
+UNIFORM_PATH = "kn 1.0 0.1 ratio 0.2 epsc 0.003 0 phic 0.005 0 Phi 0.0 seed {seed}"
+
+
+def path_coeff(seed, uniform):
+    return (UNIFORM_PATH if uniform else HUANG2013).format(seed=seed)
 
 
 def cracked_packing(wd, width, a, seed, guided=False):
@@ -68,6 +75,23 @@ def cracked_packing(wd, width, a, seed, guided=False):
     write_data(data, net, bond_types=types, n_bond_types=2)
     write_triangles(data + ".triangles", net)
     return data, np.array(cuts), xy, float(lengths.mean())
+
+
+def pyplot():
+    """matplotlib's pyplot without a display, or None where matplotlib is missing"""
+    try:
+        import matplotlib
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+        return plt
+    except ImportError:
+        return None
+
+
+def save(plt, fig, path):
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
 
 
 def run_lmp(wd, data, width, variables):
@@ -142,10 +166,8 @@ def sneddon(a, width, seed, out, force="cell", p_target=1e-3):
     }
     with open(os.path.join(out, "crack.json"), "w") as f:
         json.dump(res, f, indent=1)
-    try:
-        import matplotlib
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
+    plt = pyplot()
+    if plt:
         o = np.argsort(xs)
         fig, ax = plt.subplots(figsize=(6, 3.5))
         xx = np.linspace(-a, a, 400)
@@ -155,11 +177,7 @@ def sneddon(a, width, seed, out, force="cell", p_target=1e-3):
         ax.set_ylabel("opening / (4 p a / E')")
         ax.set_title(f"a = {a} ({a / bond:.0f} bond lengths), {width} x {width}, seed {seed}")
         ax.legend()
-        fig.tight_layout()
-        fig.savefig(os.path.join(out, "opening.png"), dpi=120)
-        plt.close(fig)
-    except ImportError:
-        pass
+        save(plt, fig, os.path.join(out, "opening.png"))
     return res
 
 
@@ -181,17 +199,18 @@ def probe_volume(a, p_target=2e-4):
     return 2.0 * 2.0 * math.pi * p_target * a * a / E_LATTICE
 
 
-def inject(wd, data, width, seed, vol, guided, force="cell"):
+def inject(wd, data, width, seed, vol, guided, force="cell", uniform=False):
     """one long step that injects vol into the crack, the paper's breakable beams (only the
-    path's if guided); returns the wall time and the thermo rows"""
+    path's if guided; uniform: the path's without spread); returns the wall time and the
+    thermo rows"""
     dt = 1e6
-    bc = HUANG2013.format(seed=seed)
+    bc = path_coeff(seed, uniform)
     bc1 = UNBREAKABLE.format(seed=seed) if guided else bc
     return run_lmp(wd, data, width, {"q": vol / dt, "dt": dt, "steps": 0, "force": force,
                                      "bc1": bc1, "bc2": bc})
 
 
-def toughness(lengths, seeds, out, width_over_a=20.0, force="cell", guided=False):
+def toughness(lengths, seeds, out, width_over_a=20.0, force="cell", guided=False, uniform=False):
     out = os.path.abspath(out)
     os.makedirs(out, exist_ok=True)
     cases = []
@@ -202,7 +221,7 @@ def toughness(lengths, seeds, out, width_over_a=20.0, force="cell", guided=False
             os.makedirs(wd, exist_ok=True)
             data, cuts, xy0, bond = cracked_packing(wd, width, a, seed, guided)
             vol = probe_volume(a)
-            wall, rows = inject(wd, data, width, seed, vol, guided, force)
+            wall, rows = inject(wd, data, width, seed, vol, guided, force, uniform)
             if rows[-1, 5] > 0:
                 raise RuntimeError(f"{wd}: beams broke at the probe pressure; lower p_target")
             p1 = rows[-1, 2]
@@ -226,7 +245,8 @@ def toughness(lengths, seeds, out, width_over_a=20.0, force="cell", guided=False
     a_arr = np.array([c["a"] for c in cases], float)
     pc_arr = np.array([c["p_c"] for c in cases])
     slope, icpt = np.polyfit(a_arr, 1.0 / pc_arr ** 2, 1) if len(set(lengths)) > 1 else (0, 0)
-    res = {"case": "toughness", "force": force, "guided": guided, "width_over_a": width_over_a,
+    res = {"case": "toughness", "force": force, "guided": guided, "uniform_path": uniform,
+           "width_over_a": width_over_a,
            "cases": cases,
            "K_Ic_mean": float(kic.mean()), "K_Ic_sd": float(kic.std(ddof=1)) if len(kic) > 1 else 0.0,
            "K_Ic_by_length": per_a,
@@ -254,7 +274,7 @@ def m_vertex(t, E, mu, Q0):
             0.545 * (mu * E * E / t) ** (1.0 / 3.0))
 
 
-def kgd(a0, width, seed, out, K_Ic, steps=40, K_m=None, lam=1e-8, force="cell"):
+def kgd(a0, width, seed, out, K_Ic, steps=40, K_m=None, lam=1e-8, force="cell", uniform=False):
     """A crack cut to half-length a0, guided along y = centre (only the beams that cross it can
     break, with the paper's constants), fed at a constant rate at its centre, impermeable
     matrix, no confinement; half-length (from the broken beams, mean of the two wings), inlet
@@ -278,7 +298,7 @@ def kgd(a0, width, seed, out, K_Ic, steps=40, K_m=None, lam=1e-8, force="cell"):
         q = ((lmax / 0.6152) ** 6 * P / (E_LATTICE * (steps * dt) ** 4)) ** 0.25
         km = lam * P / q / 12.0
     mu = 12.0 * km / lam
-    bc = HUANG2013.format(seed=seed)
+    bc = path_coeff(seed, uniform)
     wall, rows = run_lmp(out, data, width, {
         "q": q, "dt": dt, "steps": steps - 1, "force": force, "lam": lam,
         "km": km, "por": 0.1, "bc1": UNBREAKABLE.format(seed=seed), "bc2": bc,
@@ -330,6 +350,7 @@ def kgd(a0, width, seed, out, K_Ic, steps=40, K_m=None, lam=1e-8, force="cell"):
     eLm = [h["L"] / h["L_M"] - 1 for h in late]
     epm = [h["p"] / h["p_M"] - 1 for h in late]
     res = {"case": "kgd", "regime": "toughness" if K_m is None else f"K_m {K_m}", "a0": a0,
+           "uniform_path": uniform,
            "width": width, "seed": seed,
            "K_Ic": K_Ic, "E": E_LATTICE, "Q0": q, "mu_prime": mu,
            "K_m": Kp * (E_LATTICE ** 3 * mu * q) ** -0.25,
@@ -352,10 +373,8 @@ def kgd(a0, width, seed, out, K_Ic, steps=40, K_m=None, lam=1e-8, force="cell"):
            "history": hist, "wall_time_s": wall}
     with open(os.path.join(out, "crack.json"), "w") as f:
         json.dump(res, f, indent=1)
-    try:
-        import matplotlib
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
+    plt = pyplot()
+    if plt:
         tt = np.array([h["t"] for h in hist])
         fig, ax = plt.subplots(1, 2, figsize=(9, 3.5))
         ax[0].plot(tt, [h["L"] for h in hist], "o", ms=3, label="lattice")
@@ -375,11 +394,7 @@ def kgd(a0, width, seed, out, K_Ic, steps=40, K_m=None, lam=1e-8, force="cell"):
         ax[1].set_ylabel("net pressure")
         ax[1].set_ylim(0, 2 * max(max(h["p_K"], h["p_M"], h["p"]) for h in hist[len(hist) // 4:]))
         fig.suptitle(f"KGD, K_m = {res['K_m']:.2g}: a0 = {a0}, {width} x {width}, seed {seed}")
-        fig.tight_layout()
-        fig.savefig(os.path.join(out, "kgd.png"), dpi=120)
-        plt.close(fig)
-    except ImportError:
-        pass
+        save(plt, fig, os.path.join(out, "kgd.png"))
     return res
 
 
@@ -392,6 +407,8 @@ def main(argv=None):
     ap.add_argument("--seeds", type=int, nargs="+", default=[1, 2, 3])
     ap.add_argument("--force", default="cell", choices=["cell", "yes"])
     ap.add_argument("--guided", action="store_true", help="toughness: only the path's beams break")
+    ap.add_argument("--uniform", action="store_true",
+                    help="the path's beams with the mean thresholds, no spread (kgd; toughness with --guided)")
     ap.add_argument("--K", type=float, default=None, help="kgd: K_Ic (default: measured, guided)")
     ap.add_argument("--steps", type=int, default=40)
     ap.add_argument("--Km", type=float, default=None,
@@ -403,10 +420,11 @@ def main(argv=None):
         width = a.width or 20 * a.a[0]
         res = sneddon(a.a[0], width, a.seed, a.out, a.force)
     elif a.case == "toughness":
-        res = toughness(a.a, a.seeds, a.out, (a.width or 20.0), a.force, a.guided)
+        res = toughness(a.a, a.seeds, a.out, (a.width or 20.0), a.force, a.guided, a.uniform)
     else:
         width = a.width or 40 * a.a[0]
-        res = kgd(a.a[0], width, a.seed, a.out, a.K or K_IC_GUIDED, a.steps, a.Km, force=a.force)
+        K = a.K or (K_IC_UNIFORM if a.uniform else K_IC_GUIDED)
+        res = kgd(a.a[0], width, a.seed, a.out, K, a.steps, a.Km, force=a.force, uniform=a.uniform)
     print(json.dumps({k: v for k, v in res.items() if k != "cases"}, indent=1))
     print(f"{time.perf_counter() - t:.1f} s -> {a.out}")
 

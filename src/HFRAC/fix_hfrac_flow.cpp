@@ -752,6 +752,18 @@ void FixHFRACFlow::make_throats()
   aperture.assign(nthroats, 0.0);
 }
 
+// sort per-atom items by tag (stable) and return where each tag's run starts (ntag + 2 offsets)
+template <class T> static std::vector<int> group_by_tag(std::vector<T> &all, tagint ntag)
+{
+  std::stable_sort(all.begin(), all.end(), [](const T &a, const T &b) {
+    return a.tag < b.tag;
+  });
+  std::vector<int> ptr(ntag + 2, 0);
+  for (auto &item : all) ptr[item.tag + 1]++;
+  for (tagint t = 0; t <= ntag; t++) ptr[t + 1] += ptr[t];
+  return ptr;
+}
+
 void FixHFRACFlow::gradient_samples()
 {
   // sample points of each disc, relative to its reference position
@@ -792,13 +804,7 @@ void FixHFRACFlow::gradient_samples()
         all.push_back(r);
       }
   }
-  std::stable_sort(all.begin(), all.end(), [](const S &a, const S &b) {
-    return a.tag < b.tag;
-  });
-
-  sample_ptr.assign(ntag + 2, 0);
-  for (auto &s : all) sample_ptr[s.tag + 1]++;
-  for (tagint t = 0; t <= ntag; t++) sample_ptr[t + 1] += sample_ptr[t];
+  sample_ptr = group_by_tag(all, ntag);
   sample_node.resize(all.size());
   sample_w.assign(3 * all.size(), 0.0);
   for (tagint t = 1; t <= ntag; t++) {
@@ -879,13 +885,8 @@ void FixHFRACFlow::force_samples(const std::vector<char> &on_mirror)
       const double h = 0.5 * th.width;
       for (tagint tag : {th.ti, th.tj}) all.push_back({tag, nb, -h * nx, -h * ny});
     }
-    std::stable_sort(all.begin(), all.end(), [](const W &a, const W &b) {
-      return a.tag < b.tag;
-    });
   }
-  force_ptr.assign(ntag + 2, 0);
-  for (auto &w : all) force_ptr[w.tag + 1]++;
-  for (tagint t = 0; t <= ntag; t++) force_ptr[t + 1] += force_ptr[t];
+  force_ptr = group_by_tag(all, ntag);
   force_node.resize(all.size());
   force_w.resize(2 * all.size());
   for (size_t k = 0; k < all.size(); k++) {
