@@ -215,8 +215,11 @@ FixHFRACFlow::FixHFRACFlow(LAMMPS *_lmp, int narg, char **arg) :
       if (reuse < 0) error->all(FLERR, iarg + 1, "Fix hfrac/flow reuse must be >= 0");
     } else if (strcmp(kw, "force") == 0) {
       need(kw, 1);
-      cellforce = strcmp(arg[iarg + 1], "cell") == 0;
-      forceflag = cellforce ? 1 : utils::logical(FLERR, arg[iarg + 1], false, lmp);
+      const std::string v = arg[iarg + 1];
+      if (v != "cell" && v != "yes" && v != "no")
+        error->all(FLERR, iarg + 1, "Fix hfrac/flow force must be yes, no or cell, not {}", v);
+      cellforce = v == "cell";
+      forceflag = v != "no";
     } else if (strcmp(kw, "verify") == 0) {
       need(kw, 1);
       verify = utils::logical(FLERR, arg[iarg + 1], false, lmp);
