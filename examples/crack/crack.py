@@ -302,7 +302,7 @@ def kgd(a0, width, seed, out, K_Ic, steps=40, K_m=None, lam=1e-8, force="cell", 
     wall, rows = run_lmp(out, data, width, {
         "q": q, "dt": dt, "steps": steps - 1, "force": force, "lam": lam,
         "km": km, "por": 0.1, "bc1": UNBREAKABLE.format(seed=seed), "bc2": bc,
-        "maxiter": 100, "couple": 1e-6, "tol": 1e-10 if K_m is None else 1e-8})
+        "maxiter": 100, "couple": 1e-6})
     st = np.loadtxt(os.path.join(out, "steps.txt"), ndmin=2)
     # one row per step (fix print also writes at the setup of each run)
     _, keep = np.unique(st[::-1, 0], return_index=True)
@@ -385,11 +385,11 @@ def kgd(a0, width, seed, out, K_Ic, steps=40, K_m=None, lam=1e-8, force="cell", 
             ax[1].plot(tt, [v[2] for v in kp], "k--", label="K vertex, K_prop")
         ax[0].set_xlabel("t")
         ax[0].set_ylabel("half-length L")
-        ax[0].legend()
         ax[1].plot(tt, [h["p"] for h in hist], "o", ms=3, label="lattice")
         ax[1].plot(tt, [h["p_K"] for h in hist], "k-", label="K vertex, K_Ic")
         ax[0].plot(tt, [h["L_M"] for h in hist], "r-", label="M vertex")
         ax[1].plot(tt, [h["p_M"] for h in hist], "r-", label="M vertex")
+        ax[0].legend()
         ax[1].set_xlabel("t")
         ax[1].set_ylabel("net pressure")
         ax[1].set_ylim(0, 2 * max(max(h["p_K"], h["p_M"], h["p"]) for h in hist[len(hist) // 4:]))
