@@ -68,3 +68,28 @@ def test_kgd_toughness_regime(tmp):
     assert max(x["leak_fraction"] for x in h) < 0.02
     assert 1.0 * crack.K_IC_GUIDED < r["K_prop"] < 2.0 * crack.K_IC_GUIDED
     assert abs(r["L_error_mean_Kprop"]) < 0.15 and abs(r["p_error_mean_Kprop"]) < 0.15
+
+
+def test_matrix_no_solves_the_fractures_alone(tmp):
+    # fix hfrac/flow matrix no: no flow through intact rock, the system over the fractures'
+    # nodes only. On a breaking crack in a matrix of lambda 1e-8 the two differ by the leak-off
+    # through intact rock, about 1e-8 x 50 throats x p per step against the 0.06 injected:
+    # under 1e-5 of the pressure, with the same breaks, on 1 and 2 ranks
+    import numpy as np
+    wd = tmp / "pack"
+    wd.mkdir()
+    data, cuts, xy0, bond = crack.cracked_packing(str(wd), 40.0, 4.0, 1, guided=True)
+    v = dict(q=0.06, dt=1.0, steps=6, lam=1e-8, km=1e-18, por=0.1, couple=1e-6,
+             bc1=crack.UNBREAKABLE.format(seed=1), bc2=crack.HUANG2013.format(seed=1))
+    rows, breaks = {}, {}
+    for m, np_ in (("yes", 1), ("no", 1), ("no", 2)):
+        out = tmp / f"{m}{np_}"
+        out.mkdir()
+        _, rows[m, np_] = crack.run_lmp(str(out), data, 40.0, dict(v, matrix=m), np_)
+        breaks[m, np_] = np.loadtxt(out / "breaks.txt", comments="#", ndmin=2)[:, 1:3].tolist()
+    assert len(breaks["yes", 1]) >= 3    # the crack grows
+    for key in (("no", 1), ("no", 2)):
+        assert breaks[key] == breaks["yes", 1]
+        p, p0 = rows[key][1:, 2], rows["yes", 1][1:, 2]
+        assert np.abs(p - p0).max() < 1e-5 * np.abs(p0).max()    # measured 1.3e-7
+    assert np.abs(rows["no", 2][1:, 2] - rows["no", 1][1:, 2]).max() < 1e-9 * np.abs(p0).max()

@@ -94,14 +94,15 @@ def save(plt, fig, path):
     plt.close(fig)
 
 
-def run_lmp(wd, data, width, variables):
-    """in.crack in wd; returns the wall time and the thermo rows by step (step 0 first)."""
+def run_lmp(wd, data, width, variables, np_=1):
+    """in.crack in wd (on np_ ranks); returns the wall time and the thermo rows by step (step 0
+    first)."""
     args = ["-in", IN_CRACK, "-log", "log.lammps", "-var", "data", data,
             "-var", "width", str(width), "-var", "xc", str(0.5 * width),
             "-var", "yc", str(0.5 * width)]
     for k, v in variables.items():
         args += ["-var", k, str(v)]
-    p, wall = hrun.lmp(args, wd)
+    p, wall = hrun.lmp(args, wd, np_)
     if p.returncode != 0:
         err = [ln for ln in (p.stdout + p.stderr).splitlines() if "ERROR" in ln]
         raise RuntimeError(f"lmp failed in {wd}: {err[-1] if err else p.stderr[-500:]}")
@@ -274,7 +275,8 @@ def m_vertex(t, E, mu, Q0):
             0.545 * (mu * E * E / t) ** (1.0 / 3.0))
 
 
-def kgd(a0, width, seed, out, K_Ic, steps=40, K_m=None, lam=1e-8, force="cell", uniform=False):
+def kgd(a0, width, seed, out, K_Ic, steps=40, K_m=None, lam=1e-8, force="cell", uniform=False,
+        matrix_flow="yes"):
     """A crack cut to half-length a0, guided along y = centre (only the beams that cross it can
     break, with the paper's constants), fed at a constant rate at its centre, impermeable
     matrix, no confinement; half-length (from the broken beams, mean of the two wings), inlet
@@ -302,7 +304,7 @@ def kgd(a0, width, seed, out, K_Ic, steps=40, K_m=None, lam=1e-8, force="cell", 
     wall, rows = run_lmp(out, data, width, {
         "q": q, "dt": dt, "steps": steps - 1, "force": force, "lam": lam,
         "km": km, "por": 0.1, "bc1": UNBREAKABLE.format(seed=seed), "bc2": bc,
-        "maxiter": 100, "couple": 1e-6})
+        "maxiter": 100, "couple": 1e-6, "matrix": matrix_flow})
     st = np.loadtxt(os.path.join(out, "steps.txt"), ndmin=2)
     # one row per step (fix print also writes at the setup of each run)
     _, keep = np.unique(st[::-1, 0], return_index=True)
@@ -350,7 +352,7 @@ def kgd(a0, width, seed, out, K_Ic, steps=40, K_m=None, lam=1e-8, force="cell", 
     eLm = [h["L"] / h["L_M"] - 1 for h in late]
     epm = [h["p"] / h["p_M"] - 1 for h in late]
     res = {"case": "kgd", "regime": "toughness" if K_m is None else f"K_m {K_m}", "a0": a0,
-           "uniform_path": uniform,
+           "uniform_path": uniform, "matrix": matrix_flow,
            "width": width, "seed": seed,
            "K_Ic": K_Ic, "E": E_LATTICE, "Q0": q, "mu_prime": mu,
            "K_m": Kp * (E_LATTICE ** 3 * mu * q) ** -0.25,
@@ -411,6 +413,8 @@ def main(argv=None):
                     help="the path's beams with the mean thresholds, no spread (kgd; toughness with --guided)")
     ap.add_argument("--K", type=float, default=None, help="kgd: K_Ic (default: measured, guided)")
     ap.add_argument("--steps", type=int, default=40)
+    ap.add_argument("--matrix", default="yes", choices=["yes", "no"],
+                    help="kgd: fix hfrac/flow matrix (no: no flow through intact rock)")
     ap.add_argument("--Km", type=float, default=None,
                     help="kgd: the dimensionless toughness (default: the toughness regime, about 5)")
     ap.add_argument("--out", default="crack_out")
@@ -424,7 +428,8 @@ def main(argv=None):
     else:
         width = a.width or 40 * a.a[0]
         K = a.K or (K_IC_UNIFORM if a.uniform else K_IC_GUIDED)
-        res = kgd(a.a[0], width, a.seed, a.out, K, a.steps, a.Km, force=a.force, uniform=a.uniform)
+        res = kgd(a.a[0], width, a.seed, a.out, K, a.steps, a.Km, force=a.force, uniform=a.uniform,
+                  matrix_flow=a.matrix)
     print(json.dumps({k: v for k, v in res.items() if k != "cases"}, indent=1))
     print(f"{time.perf_counter() - t:.1f} s -> {a.out}")
 

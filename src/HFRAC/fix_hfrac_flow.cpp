@@ -115,6 +115,8 @@ FixHFRACFlow::FixHFRACFlow(LAMMPS *_lmp, int narg, char **arg) :
   reuse = 20;
   forceflag = 1;
   cellforce = 0;
+  matrixflow = 1;
+  nrows = 0;
   verify = 0;
   dump_every = 0;
   couple_tol = 1e-6;
@@ -220,6 +222,9 @@ FixHFRACFlow::FixHFRACFlow(LAMMPS *_lmp, int narg, char **arg) :
         error->all(FLERR, iarg + 1, "Fix hfrac/flow force must be yes, no or cell, not {}", v);
       cellforce = v == "cell";
       forceflag = v != "no";
+    } else if (strcmp(kw, "matrix") == 0) {
+      need(kw, 1);
+      matrixflow = utils::logical(FLERR, arg[iarg + 1], false, lmp);
     } else if (strcmp(kw, "verify") == 0) {
       need(kw, 1);
       verify = utils::logical(FLERR, arg[iarg + 1], false, lmp);
@@ -328,6 +333,7 @@ void FixHFRACFlow::init()
   if (!built) build_lattice();
   update_broken_from_bonds();
   partition();
+  time_assemble = time_gather = 0.0;    // post_run reports each run
 }
 
 void FixHFRACFlow::setup(int vflag)
@@ -930,21 +936,47 @@ void FixHFRACFlow::partition()
         error->all(FLERR, "Fix hfrac/flow: disc {} of pore {} no longer exists", a, k);
     node_rank[k] = owner[pore_atoms[k][0]];
   }
-  std::vector<int> count(comm->nprocs, 0), start(comm->nprocs, 0);
-  for (int n = 0; n < nnodes; n++) count[node_rank[n]]++;
-  for (int r = 1; r < comm->nprocs; r++) start[r] = start[r - 1] + count[r - 1];
-  row_of_node.resize(nnodes);
-  node_of_row.resize(nnodes);
-  std::vector<int> fill = start;
-  for (int n = 0; n < nnodes; n++) {
-    row_of_node[n] = fill[node_rank[n]]++;
-    node_of_row[row_of_node[n]] = n;
+  // matrix no: only the nodes that fluid can reach are unknowns (the pores of broken throats,
+  // the sources' pores, the wellbore nodes); every other pore keeps its pressure
+  std::vector<char> active(nnodes, matrixflow ? 1 : 0);
+  if (!matrixflow) {
+    for (auto &src : sources) active[src.node] = 1;
+    for (auto &bd : bnds)
+      if (!bd.fixed) active[bd.node] = 1;
+    for (int t = 0; t < nthroats; t++)
+      if (broken[t]) {
+        active[throats[t].a] = 1;
+        if (throats[t].b >= 0) active[throats[t].b] = 1;
+      }
   }
+  std::vector<int> count(comm->nprocs, 0), start(comm->nprocs, 0);
+  for (int n = 0; n < nnodes; n++)
+    if (active[n]) count[node_rank[n]]++;
+  for (int r = 1; r < comm->nprocs; r++) start[r] = start[r - 1] + count[r - 1];
+  nrows = start.back() + count.back();
+  row_of_node.assign(nnodes, -1);
+  node_of_row.resize(nrows);
+  std::vector<int> fill = start;
+  for (int n = 0; n < nnodes; n++)
+    if (active[n]) {
+      row_of_node[n] = fill[node_rank[n]]++;
+      node_of_row[row_of_node[n]] = n;
+    }
   ilower = start[comm->me];
   iupper = ilower + count[comm->me] - 1;
   solver.reset(make_linear_solver(world, ilower, iupper, method, tol, maxiter));
-  time_assemble = time_gather = 0.0;    // post_run reports each run
-  changed_since_setup = 1 << 30;        // a new solver needs a setup
+  changed_since_setup = 1 << 30;    // a new solver needs a setup
+}
+
+// every node a broken throat reaches is in the system (always, with matrix yes)
+bool FixHFRACFlow::all_active() const
+{
+  if (matrixflow) return true;
+  for (int t = 0; t < nthroats; t++)
+    if (broken[t] &&
+        (row_of_node[throats[t].a] < 0 || (throats[t].b >= 0 && row_of_node[throats[t].b] < 0)))
+      return false;
+  return true;
 }
 
 void FixHFRACFlow::update_broken_from_bonds()
@@ -975,6 +1007,7 @@ void FixHFRACFlow::beam_removed(tagint lo, tagint hi)
   broken[t] = 1;
   changed_since_setup++;
   last_solve_relaxed = couple_done = false;
+  if (!all_active()) partition();    // matrix no: the new throat's pores join the system
   if (resolve && step_open) solve();
 }
 
@@ -1120,7 +1153,7 @@ void FixHFRACFlow::newton_step(const std::vector<double> &x)
     for (int r = 0; r < nrow; r++) mine[r] = y[r] / std::sqrt(diag_last[node_of_row[ilower + r]]);
     const auto all = allgatherv(mine, MPI_DOUBLE, world);
     out.assign(nnodes, 0.0);
-    for (int r = 0; r < nnodes; r++) out[node_of_row[r]] = all[r];
+    for (int r = 0; r < nrows; r++) out[node_of_row[r]] = all[r];
   };
   // (I - G') v
   std::vector<double> floc(2 * (ntag + 1)), fall(floc.size()), du;
@@ -1281,9 +1314,10 @@ void FixHFRACFlow::fracture_volumes()
 double FixHFRACFlow::conductance(int t) const
 {
   const Throat &th = throats[t];
-  if (!broken[t]) return th.tm;
+  const double tm = matrixflow ? th.tm : 0.0;
+  if (!broken[t]) return tm;
   const double b = aperture[t];
-  return th.tm + (lambda / kmatrix) * b * b * b / (12.0 * th.len);
+  return tm + (lambda / kmatrix) * b * b * b / (12.0 * th.len);
 }
 
 double FixHFRACFlow::node_value(int node) const
@@ -1344,8 +1378,14 @@ void FixHFRACFlow::solve()
       rhs[th.a] += T[t] * bnds[FIXED - th.b].value;
   }
   for (int n = 0; n < nnodes; n++)
-    if (!(diag[n] > 0.0))
+    if (!(diag[n] > 0.0)) {
+      if (!matrixflow && n >= npores)
+        error->all(FLERR,
+                   "Fix hfrac/flow: with matrix no the wellbore (node {}) has no broken "
+                   "throat to flow into at step {}",
+                   n, update->ntimestep);
       error->all(FLERR, "Fix hfrac/flow: node {} has no storage and no conductance", n);
+    }
   // the residual of the coupled equations at the entry state (pressures p = p_used, the
   // geometry in equilibrium with them; beta drops out there), scaled: the merit of the
   // coupling iteration (relaxed)
@@ -1370,7 +1410,7 @@ void FixHFRACFlow::solve()
     for (int k = node_throat_ptr[n]; k < node_throat_ptr[n + 1]; k++) {
       const Throat &th = throats[node_throat[k]];
       const int other = (th.a == n) ? th.b : th.a;
-      if (other < 0) continue;
+      if (other < 0 || row_of_node[other] < 0) continue;    // outside, or not in the system
       entries.emplace_back(row_of_node[other], -T[node_throat[k]] * sn / std::sqrt(diag[other]));
     }
     // one entry per column: a pore with two edges on a wellbore has two throats to its node,
@@ -1489,7 +1529,8 @@ void FixHFRACFlow::solve()
                  method == LinearSolver::PCG ? "PCG" : "GMRES", update->ntimestep, msg,
                  last_relres);
     const std::vector<double> p_old = p;
-    gather_pressures(y, diag);    // the correction, into p
+    std::fill(p.begin(), p.end(), 0.0);    // no correction of the nodes outside the system
+    gather_pressures(y, diag);             // the correction, into p
     for (int n = 0; n < nnodes; n++) p[n] += p_old[n];
   }
   nrefine += refine_rounds;
@@ -1538,7 +1579,7 @@ void FixHFRACFlow::gather_pressures(const std::vector<double> &y, const std::vec
   std::vector<double> mine(nrow);
   for (int r = 0; r < nrow; r++) mine[r] = y[r] / std::sqrt(diag[node_of_row[ilower + r]]);
   const auto all = allgatherv(mine, MPI_DOUBLE, world);    // in row order
-  for (int r = 0; r < nnodes; r++) p[node_of_row[r]] = all[r];
+  for (int r = 0; r < nrows; r++) p[node_of_row[r]] = all[r];
   for (int n = 0; n < nnodes; n++)
     if (!std::isfinite(p[n]))
       error->all(FLERR, "Fix hfrac/flow: pressure of node {} is {} at step {}", n, p[n],

@@ -49,6 +49,8 @@ class FixHFRACFlow : public Fix, public HFRAC_NS::RelaxListener {
   // keywords
   double lambda, porosity, kmatrix, bres, fstore, p_init, tol;
   int maxiter, method, resolve, reuse, forceflag, cellforce, verify, dump_every;
+  int matrixflow;       // matrix no: no flow through intact rock, the system over the fractures'
+                        // nodes only (the active ones: see partition)
   double couple_tol;    // coupling with fix hfrac/relax: pressure and aperture change (0: off)
   int couple_max;       // at most this many solves after relaxations per sequence
   std::string pores_file, dump_prefix;
@@ -132,7 +134,9 @@ class FixHFRACFlow : public Fix, public HFRAC_NS::RelaxListener {
   double time_assemble, time_gather;    // wall time in this run
 
   // parallel layout: each rank owns the pores of its atoms, as contiguous hypre rows
-  std::vector<int> row_of_node, node_of_row;
+  std::vector<int> row_of_node, node_of_row;    // row_of_node -1: not in the system
+  int nrows;                                    // rows of the system (all ranks)
+  bool all_active() const;
   int ilower, iupper;
   std::unique_ptr<HFRAC_NS::LinearSolver> solver;
 
