@@ -326,6 +326,7 @@ def test_pores_from_bonds_match_file(tmp):
     ("fix f all hfrac/flow force maybe", "Fix hfrac/flow force must be yes, no or cell, not maybe"),
     ("fix f all hfrac/flow matrix maybe", "Expected boolean parameter instead of 'maybe'"),
     ("fix f all hfrac/flow matrix no boundary r rate 1\nrun 1", "with matrix no the wellbore"),
+    ("fix f all hfrac/flow matrix no boundary r pressure 0\nrun 0", "no node is reachable by fluid"),
     ("fix f all hfrac/flow mirror nogroup y\nrun 0", "Fix hfrac/flow mirror group nogroup does not exist"),
     ("fix f all hfrac/flow mirror all z", "Fix hfrac/flow mirror direction must be x or y, not z"),
     ("fix f all hfrac/flow source 5 5 1\nfix g all hfrac/flow source 5 5 1\nrun 0",

@@ -276,7 +276,7 @@ def m_vertex(t, E, mu, Q0):
 
 
 def kgd(a0, width, seed, out, K_Ic, steps=40, K_m=None, lam=1e-8, force="cell", uniform=False,
-        matrix_flow="yes"):
+        matrix_flow="no"):
     """A crack cut to half-length a0, guided along y = centre (only the beams that cross it can
     break, with the paper's constants), fed at a constant rate at its centre, impermeable
     matrix, no confinement; half-length (from the broken beams, mean of the two wings), inlet
@@ -413,8 +413,8 @@ def main(argv=None):
                     help="the path's beams with the mean thresholds, no spread (kgd; toughness with --guided)")
     ap.add_argument("--K", type=float, default=None, help="kgd: K_Ic (default: measured, guided)")
     ap.add_argument("--steps", type=int, default=40)
-    ap.add_argument("--matrix", default="yes", choices=["yes", "no"],
-                    help="kgd: fix hfrac/flow matrix (no: no flow through intact rock)")
+    ap.add_argument("--matrix", default="no", choices=["yes", "no"],
+                    help="kgd: fix hfrac/flow matrix (default no: no flow through intact rock)")
     ap.add_argument("--Km", type=float, default=None,
                     help="kgd: the dimensionless toughness (default: the toughness regime, about 5)")
     ap.add_argument("--out", default="crack_out")

@@ -98,7 +98,7 @@ FixHFRACFlow::FixHFRACFlow(LAMMPS *_lmp, int narg, char **arg) :
     dt_setup(0.0), time_assemble(0.0), time_gather(0.0), ilower(0), iupper(-1), nmax_atom(0),
     peratom(nullptr), refine_rounds(0), nretry(0), nrefine(0), nshort(0), worst_short(0.0)
 {
-  secant_ok = last_solve_relaxed = couple_done = false;
+  secant_ok = last_solve_relaxed = couple_done = predicted = false;
   step_couple = couple_most = 0;
   ncouple = 0;
   vg_end = geo_error = 0.0;
@@ -333,6 +333,10 @@ void FixHFRACFlow::init()
   if (!built) build_lattice();
   update_broken_from_bonds();
   partition();
+  if (nrows == 0)
+    error->all(FLERR,
+               "Fix hfrac/flow matrix no: no node is reachable by fluid (no source, rate "
+               "boundary or broken throat)");
   time_assemble = time_gather = 0.0;    // post_run reports each run
 }
 
@@ -349,6 +353,7 @@ void FixHFRACFlow::setup(int vflag)
     if (nsolve == 0) tot.fracture = vg_end;
   }
   if ((int) beta.size() != nnodes) beta.assign(nnodes, 0.0);
+  predicted = false;
   post_force(vflag);
 }
 
@@ -368,11 +373,19 @@ void FixHFRACFlow::pre_force(int)
      its pores' matrix storage, a pressure hundreds of times the coupled one, and the first
      relaxation under it leaves the linear range (examples/crack: it stopped above tol). A
      Newton step on the coupled system from the pressures the geometry is in equilibrium with
-     (those of the last step) predicts the fracture volume the pressure opens. */
-  if (couple_tol > 0.0 && couple_newton && std::all_of(beta.begin(), beta.end(), [](double b) {
+     (those of the last step) predicts the fracture volume the pressure opens. Once per run, in
+     its first step, with fracture storage and an open broken throat. */
+  bool any_open = false;
+  for (int t = 0; t < nthroats && !any_open; t++)
+    any_open = broken[t] && (open_dir[2 * t] != 0.0 || open_dir[2 * t + 1] != 0.0);
+  if (!predicted && couple_tol > 0.0 && couple_newton && fstore > 0.0 && any_open &&
+      std::all_of(beta.begin(), beta.end(), [](double b) {
         return b == 0.0;
-      }))
+      })) {
     newton_step(p_start);
+    account();
+  }
+  predicted = true;
 }
 
 /* ----------------------------------------------------------------------
@@ -866,6 +879,11 @@ void FixHFRACFlow::force_samples(const std::vector<char> &on_mirror)
             {t, sample_node[k], -sample_w[3 * k + 1] * area, -sample_w[3 * k + 2] * area});
     }
   } else {
+    int negative = 0;    // non-Delaunay pairs: a pressurised dual edge there pulls its discs
+    for (auto &th : throats) negative += th.dual < 0.0;
+    if (negative && comm->me == 0)
+      utils::logmesg(lmp, "fix hfrac/flow: force cell: {} dual edges of negative length\n",
+                     negative);
     for (auto &th : throats) {
       double ex, ey;
       geom.delta(th.ti, th.tj, ex, ey);
@@ -1096,7 +1114,10 @@ bool FixHFRACFlow::relaxed(int k)
   nback = 0;
   back_lambda = 1.0;
   if (k + 1 >= couple_max) couple_error(k, dp, db);
-  if (couple_newton) newton_step(p_prev);
+  if (couple_newton) {
+    newton_step(p_prev);
+    account();
+  }
   trial_step.resize(nnodes);
   for (int n = 0; n < nnodes; n++) trial_step[n] = p[n] - acc_x[n];
   return true;
@@ -1279,7 +1300,7 @@ void FixHFRACFlow::update_apertures()
     mine.push_back(std::max(d - throats[t].width, 0.0) + bres);
     // the opening direction of an open throat (d >= d0: a cut bond at its stress-free length
     // opens under pressure), else 0: the aperture's derivative
-    const bool open = d >= throats[t].width;
+    const bool open = d >= throats[t].width * (1.0 - 1e-9);    // not decided by rounding
     mine.push_back(open ? dx / d : 0.0);
     mine.push_back(open ? dy / d : 0.0);
   }
@@ -1535,7 +1556,17 @@ void FixHFRACFlow::solve()
   }
   nrefine += refine_rounds;
 
-  // volumes
+  account();
+  time_gather += MPI_Wtime() - t0;
+  if (verify) verify_direct(diag, rhs);
+  if (dump_every && update->ntimestep % dump_every == 0) write_dump();
+}
+
+/* the step's volumes and boundary flows at the present pressures p: after a solve, and after
+   a Newton step of the coupling has moved p away from the solve's */
+void FixHFRACFlow::account()
+{
+  const double dt = update->dt;
   for (auto &bd : bnds) {
     bd.flow = bd.fixed ? 0.0 : bd.value;
     if (!bd.fixed) bd.pressure = p[bd.node];
@@ -1543,7 +1574,7 @@ void FixHFRACFlow::solve()
   for (int t = 0; t < nthroats; t++) {
     const Throat &th = throats[t];
     if (th.b < 0 && th.b != NOFLOW)
-      bnds[FIXED - th.b].flow += T[t] * (bnds[FIXED - th.b].value - p[th.a]);
+      bnds[FIXED - th.b].flow += conductance(t) * (bnds[FIXED - th.b].value - p[th.a]);
   }
   double inj = 0.0, out = 0.0, dm = 0.0, df = 0.0;
   for (auto &s : sources) inj += s.rate * dt;
@@ -1566,10 +1597,6 @@ void FixHFRACFlow::solve()
   const double scale =
       std::max({std::fabs(inj), std::fabs(out), std::fabs(dm), std::fabs(df), 1e-300});
   step_error = std::fabs(inj - out - dm - df) / scale;
-
-  time_gather += MPI_Wtime() - t0;
-  if (verify) verify_direct(diag, rhs);
-  if (dump_every && update->ntimestep % dump_every == 0) write_dump();
 }
 
 // the solution y of the scaled rows to every rank, as node pressures p

@@ -153,6 +153,8 @@ class FixHFRACFlow : public Fix, public HFRAC_NS::RelaxListener {
   void update_apertures();
   void solve();
   void gather_pressures(const std::vector<double> &y, const std::vector<double> &diag);
+  void account();
+  bool predicted;    // the first step's Newton prediction of this run is done
   double coarse_correction(const std::vector<double> &T, const std::vector<double> &r);
   void exact_residual(const std::vector<double> &T, const std::vector<double> &src,
                       std::vector<double> &r) const;
