@@ -1524,9 +1524,9 @@ void FixHFRACRelax::post_run()
                    timing[T_UPDATE]);
   if (comm->me == 0 && (nloose || ndamped || nunbalanced))
     utils::logmesg(lmp,
-                   "fix hfrac/relax: {} discs in loose pieces (held where they came loose), {} "
+                   "fix hfrac/relax: {} discs in loose pieces ({} where they came loose), {} "
                    "damped Newton steps, {} relaxations stopped above tol\n",
-                   nloose, ndamped, nunbalanced);
+                   nloose, tether > 0.0 ? "tethered" : "held", ndamped, nunbalanced);
   if (comm->me == 0 && ntiming[T_REBREAK])
     utils::logmesg(lmp,
                    "fix hfrac/relax: {} removals with their relaxations took {:.4f} s ({:.4g} ms "
