@@ -29,7 +29,7 @@ using SpMat = Eigen::SparseMatrix<double>;
 namespace {
 
 struct Beam {
-  int a, b;     // mobile indices, -1 held
+  int a, b;    // mobile indices, -1 held
   double H[36];
 };
 
@@ -171,10 +171,16 @@ int main(int argc, char **argv)
 
   // Eigen's simplicial LDL^T, as hfrac_newton.h uses it
   ModifiableLDLT ldlt;
-  const double e_analyse = median_time(1, [&] { ldlt.analyzePattern(K); });
-  const double e_factor = median_time(repeats, [&] { ldlt.factorize(K); });
+  const double e_analyse = median_time(1, [&] {
+    ldlt.analyzePattern(K);
+  });
+  const double e_factor = median_time(repeats, [&] {
+    ldlt.factorize(K);
+  });
   Eigen::VectorXd xe;
-  const double e_solve = median_time(repeats, [&] { xe = ldlt.solve(rhs); });
+  const double e_solve = median_time(repeats, [&] {
+    xe = ldlt.solve(rhs);
+  });
   const double e_resid = (K * xe - rhs).norm() / rhs.norm();
   // the removed beam: its rank-one terms out of the factor, then a solve (a factorisation
   // restores the factor between repeats, untimed)
@@ -218,7 +224,9 @@ int main(int argc, char **argv)
     cc.final_ll = 0;
     cholmod_factor *L = cholmod_analyze(&A, &cc);
     c_lnz = cc.lnz;    // nonzeros of L in CHOLMOD's ordering (the same for both modes)
-    c_factor[s] = median_time(repeats, [&] { cholmod_factorize(&A, L, &cc); });
+    c_factor[s] = median_time(repeats, [&] {
+      cholmod_factorize(&A, L, &cc);
+    });
     cholmod_dense *xc = nullptr;
     c_solve[s] = median_time(repeats, [&] {
       if (xc) cholmod_free_dense(&xc, &cc);
@@ -235,7 +243,9 @@ int main(int argc, char **argv)
       // the column entries sorted by row, as CHOLMOD asks
       std::vector<int> order(dofs.size());
       for (size_t k = 0; k < order.size(); k++) order[k] = k;
-      std::sort(order.begin(), order.end(), [&](int p, int q) { return dofs[p] < dofs[q]; });
+      std::sort(order.begin(), order.end(), [&](int p, int q) {
+        return dofs[p] < dofs[q];
+      });
       int nz = 0;
       for (size_t c = 0; c < cols.size(); c++) {
         Cp[c] = nz;
@@ -246,8 +256,7 @@ int main(int argc, char **argv)
       }
       Cp[cols.size()] = nz;
       // updown permutes C itself only if given the permuted rows: apply L's permutation
-      cholmod_sparse *Cperm =
-          cholmod_submatrix(C, (int *) L->Perm, n, nullptr, -1, 1, 1, &cc);
+      cholmod_sparse *Cperm = cholmod_submatrix(C, (int *) L->Perm, n, nullptr, -1, 1, 1, &cc);
       std::vector<double> t;
       for (int r = 0; r < repeats; r++) {
         cholmod_factorize(&A, L, &cc);
@@ -279,7 +288,8 @@ int main(int argc, char **argv)
               "\"cholmod_%s\": {\"factor\": %.6g, \"solve\": %.6g, \"remove_beam\": %.6g, "
               "\"residual\": %.3g}}\n",
               natoms, n, (long) K.nonZeros(), (long) ldlt.matrixL().nestedExpression().nonZeros(),
-              e_analyse, e_factor, e_solve, e_rm, e_resid, c_lnz, cc.method[cc.selected].ordering, mode[0], c_factor[0], c_solve[0],
-              c_resid[0], mode[1], c_factor[1], c_solve[1], c_rm, c_resid[1]);
+              e_analyse, e_factor, e_solve, e_rm, e_resid, c_lnz, cc.method[cc.selected].ordering,
+              mode[0], c_factor[0], c_solve[0], c_resid[0], mode[1], c_factor[1], c_solve[1], c_rm,
+              c_resid[1]);
   return 0;
 }
