@@ -254,8 +254,11 @@ def test_cell_force_uniform_pressure_pushes_no_disc(tmp):
     # force cell: -(closed integral of p n) over each disc's dual cell; a uniform pressure (p0 1,
     # closed lattice) pushes no disc: every cell is closed (interior: the polygon of its pores'
     # nodes; boundary: closed along the boundary bonds), to round-off
-    a = pressure_force_case(tmp, "p0 1.0 force cell", hole=False)
+    a = pressure_force_case(tmp / "uniform", "p0 1.0 force cell", hole=False)
     assert np.abs(a[:, 3:5]).max() < 1e-13
+    # the same lattice and pressure level with a source: the non-uniform part pushes discs
+    b = pressure_force_case(tmp / "source", "p0 1.0 source 15 15 1e-3 force cell", hole=False)
+    assert np.abs(b[:, 3:5]).max() > 1e-6
 
 
 def test_cell_forces_add_up_to_the_boundary_ones(tmp):

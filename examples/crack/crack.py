@@ -301,7 +301,7 @@ def kgd(a0, width, seed, out, K_Ic, steps=40, K_m=None, lam=1e-8, force="cell", 
         km = lam * P / q / 12.0
     mu = 12.0 * km / lam
     bc = path_coeff(seed, uniform)
-    wall, rows = run_lmp(out, data, width, {
+    wall, _ = run_lmp(out, data, width, {
         "q": q, "dt": dt, "steps": steps - 1, "force": force, "lam": lam,
         "km": km, "por": 0.1, "bc1": UNBREAKABLE.format(seed=seed), "bc2": bc,
         "maxiter": 100, "couple": 1e-6, "matrix": matrix_flow})
@@ -311,7 +311,7 @@ def kgd(a0, width, seed, out, K_Ic, steps=40, K_m=None, lam=1e-8, force="cell", 
     st = st[::-1][keep]
     st = st[st[:, 0] > 0]
     br = np.loadtxt(os.path.join(out, "breaks.txt"), comments="#", ndmin=2)
-    t, p, inj, matrix, vfrac = st[:, 0], st[:, 1], st[:, 2], st[:, 3], st[:, 4]
+    t, p, inj, matrix_stored = st[:, 0], st[:, 1], st[:, 2], st[:, 3]
     c = 0.5 * width
     tip_r, tip_l = cuts[:, 2].max(), -cuts[:, 2].min()
     hist = []
@@ -326,7 +326,7 @@ def kgd(a0, width, seed, out, K_Ic, steps=40, K_m=None, lam=1e-8, force="cell", 
         Lm, w0m, pm = m_vertex(tk, E_LATTICE, mu, q)
         hist.append({"t": float(tk), "L": float(L), "p": float(p[k]), "L_K": Lk, "p_K": pk,
                      "w0_K": w0k, "L_M": Lm, "p_M": pm, "w0_M": w0m, "broken": int(st[k, 5]),
-                     "leak_fraction": float(matrix[k] / max(inj[k], 1e-300))})
+                     "leak_fraction": float(matrix_stored[k] / max(inj[k], 1e-300))})
     xs, w, _ = openings(out, cuts, xy0)
     w_inlet = float(np.mean(w[np.abs(xs) < 1.0]))
     # the toughness the crack propagates against: K_I = p sqrt(pi L) in the states that the
