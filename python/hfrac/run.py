@@ -1,6 +1,7 @@
 """Running the lmp binary with the HFRAC plugin from Python, and the input header that reads a
 disc network with the HFRAC styles: one helper for the tests, the examples and the benchmarks."""
 import os
+import re
 import subprocess
 import time
 
@@ -61,3 +62,49 @@ def markdown_table(rows, cols, digits=4):
         lines.append("| " + " | ".join(f"{r[c]:.{digits}g}" if isinstance(r[c], float) else str(r[c])
                                        for c in cols) + " |")
     return "\n".join(lines)
+
+
+def run_input(out, input_path, variables, np_=1, watch=None, every=2.0):
+    """Run lmp on an input file in out with these -var variables (under mpirun when np_ > 1),
+    log to out/log.lammps; watch(): called every `every` seconds while it runs (progress).
+    Returns the wall time; a failed run raises RuntimeError with the log's end."""
+    args = ["-in", input_path, "-log", "log.lammps", "-screen", "none"]
+    for k, v in variables.items():
+        args += ["-var", k, str(v)]
+    cmd = ["lmp"] + args
+    if np_ > 1:
+        cmd = ["mpirun", "-np", str(np_), "--oversubscribe"] + cmd
+    t = time.perf_counter()
+    proc = subprocess.Popen(cmd, cwd=out, env=clean_env(), stdout=subprocess.DEVNULL,
+                            stderr=subprocess.PIPE, text=True)
+    while watch is not None and proc.poll() is None:
+        time.sleep(every)
+        watch()
+    err = proc.communicate()[1]
+    wall = time.perf_counter() - t
+    if watch is not None:
+        watch()
+    if proc.returncode != 0:
+        path = os.path.join(out, "log.lammps")
+        log = open(path).read()[-1500:] if os.path.exists(path) else ""
+        raise RuntimeError(f"lmp failed in {out}:\n{log}\n{err[-800:]}")
+    return wall
+
+
+def log_times(path):
+    """Wall times of a run from its log.lammps: the loop, fix hfrac/relax's relaxation (force
+    evaluations, assemblies, linear solves) and fix hfrac/flow's (assembly, AMG setup, Krylov,
+    gather and volumes), and the coupling solves."""
+    text = open(path).read()
+    out = {}
+    m = re.findall(r"Loop time of ([0-9.eE+-]+)", text)
+    out["loop_s"] = float(m[-1]) if m else float("nan")
+    m = re.findall(r"force evaluations ([0-9.]+) s, \d+ assemblies ([0-9.]+) s, linear solves "
+                   r"([0-9.]+) s", text)
+    out["relax_s"] = float(sum(map(float, m[-1]))) if m else float("nan")
+    m = re.findall(r"assembly ([0-9.]+) s, AMG setup ([0-9.]+) s, Krylov solve ([0-9.]+) s, "
+                   r"gather and volumes ([0-9.]+) s", text)
+    out["flow_s"] = float(sum(map(float, m[-1]))) if m else float("nan")
+    m = re.findall(r"in this run (\d+) coupling solves", text)
+    out["coupling_solves"] = int(m[-1]) if m else 0
+    return out

@@ -123,6 +123,11 @@ FixHFRACFlow::FixHFRACFlow(LAMMPS *_lmp, int narg, char **arg) :
   couple_max = 50;
   couple_newton = 1;
   newton_krylov = 0;
+  newton_cut = 0;
+  newton_fixed = 0;
+  cavitation = false;
+  p_cav = 0.0;
+  cav_rounds = 0;
   mirror_dir = -1;
   mirror_bit = 0;
 
@@ -225,6 +230,10 @@ FixHFRACFlow::FixHFRACFlow(LAMMPS *_lmp, int narg, char **arg) :
     } else if (strcmp(kw, "matrix") == 0) {
       need(kw, 1);
       matrixflow = utils::logical(FLERR, arg[iarg + 1], false, lmp);
+    } else if (strcmp(kw, "cavitation") == 0) {
+      need(kw, 1);
+      cavitation = strcmp(arg[iarg + 1], "no") != 0;
+      if (cavitation) p_cav = finite(kw, 1);
     } else if (strcmp(kw, "verify") == 0) {
       need(kw, 1);
       verify = utils::logical(FLERR, arg[iarg + 1], false, lmp);
@@ -254,8 +263,28 @@ FixHFRACFlow::FixHFRACFlow(LAMMPS *_lmp, int narg, char **arg) :
       b.node = -1;
       b.flow = 0.0;
       b.pressure = b.fixed ? b.value : p_init;
-      bnds.push_back(b);
+      b.store = 0.0;
+      b.has_p0 = false;
       iarg += 2;
+      // a rate boundary's own storage (the wellbore's fluid, (c_f / c_T) times its volume) and
+      // its initial pressure (default p0)
+      while (!b.fixed && iarg + 2 < narg &&
+             (strcmp(arg[iarg + 2], "store") == 0 || strcmp(arg[iarg + 2], "start") == 0)) {
+        const bool st = strcmp(arg[iarg + 2], "store") == 0;
+        if (iarg + 3 >= narg)
+          utils::missing_cmd_args(FLERR, fmt::format("fix hfrac/flow boundary {}", arg[iarg + 2]),
+                                  error);
+        if (st) {
+          b.store = finite("boundary store", 3);
+          if (b.store < 0.0)
+            error->all(FLERR, iarg + 3, "Fix hfrac/flow boundary store must be >= 0");
+        } else {
+          b.pressure = finite("boundary start", 3);
+          b.has_p0 = true;
+        }
+        iarg += 2;
+      }
+      bnds.push_back(b);
     } else if (strcmp(kw, "source") == 0) {
       need(kw, 3);
       Source s;
@@ -363,6 +392,7 @@ void FixHFRACFlow::pre_force(int)
   p_start = p;
   vf_start = vf_acc;
   tot_start = tot;
+  lag_start = lag;
   time_start = time;
   step_open = true;
   step_couple = 0;
@@ -492,12 +522,21 @@ void FixHFRACFlow::build_lattice()
 
   storage0.assign(nnodes, 0.0);
   for (int k = 0; k < npores; k++) storage0[k] = porosity * pore_area[k];
+  for (auto &b : bnds)
+    if (!b.fixed) storage0[b.node] = b.store;
+  pin.assign(nnodes, 0.0);
+  lag.assign(nnodes, 0.0);
+  lag_start = lag;
   if (from_restart && (int) p.size() != nnodes)
     error->all(FLERR,
                "Fix hfrac/flow: the restart file has {} flow nodes, the lattice with these "
                "boundaries {}",
                p.size(), nnodes);
-  if ((int) p.size() != nnodes) p.assign(nnodes, p_init);
+  if ((int) p.size() != nnodes) {
+    p.assign(nnodes, p_init);
+    for (auto &b : bnds)
+      if (!b.fixed && b.has_p0) p[b.node] = b.pressure;
+  }
   p_start = p;
   vf.assign(nnodes, 0.0);
   vf_start = vf;
@@ -1082,11 +1121,6 @@ bool FixHFRACFlow::relaxed(int k)
   dp /= std::max(pscale, 1e-300);
   db /= std::max(bscale, 1e-300);
   const double couple_change = std::max(dp, db);
-  if (!std::isfinite(couple_change))
-    error->all(FLERR,
-               "Fix hfrac/flow: the coupling with the relaxation gave a non-finite change "
-               "at step {}",
-               update->ntimestep);
   if (couple_change <= couple_tol) {
     couple_done = true;
     return dp > 0.0;    // relax once more under the last pressures (unless they are unchanged)
@@ -1105,6 +1139,7 @@ bool FixHFRACFlow::relaxed(int k)
     nback++;
     back_lambda *= 0.5;
     for (int n = 0; n < nnodes; n++) p[n] = acc_x[n] + back_lambda * trial_step[n];
+    floor_pressures();
     if (k + 1 >= couple_max) couple_error(k, dp, db);
     return true;
   }
@@ -1149,6 +1184,8 @@ void FixHFRACFlow::couple_error(int k, double dp, double db)
 
 static constexpr int NEWTON_KRYLOV = 30;
 static constexpr double NEWTON_RTOL = 1e-3;
+static constexpr double NEWTON_REACH = 4.0;
+static constexpr double NEWTON_SCALE = 0.25;
 
 void FixHFRACFlow::newton_step(const std::vector<double> &x)
 {
@@ -1254,7 +1291,36 @@ void FixHFRACFlow::newton_step(const std::vector<double> &x)
   std::vector<double> d(n, 0.0);
   for (int j = 0; j < k; j++)
     for (int q = 0; q < n; q++) d[q] += y[j] * V[j][q];
-  for (int q = 0; q < n; q++) p[q] = x[q] + d[q];
+  // a trust region: the step changes no pressure by more than NEWTON_REACH times the fixed
+  // point's largest change or NEWTON_SCALE of the largest pressure. A disc held by one beam
+  // is nearly a mechanism; its response makes the linearised step huge, and the relaxation
+  // under it failed (the vertical well of examples/vertical_well at step 17: external load
+  // 46 f_ref on the disc)
+  double dmax = 0.0, fmax = 0.0, pmax = 0.0;
+  for (int q = 0; q < n; q++) {
+    dmax = std::max(dmax, std::fabs(d[q]));
+    fmax = std::max(fmax, std::fabs(f[q]));
+    pmax = std::max(pmax, std::fabs(x[q]));
+  }
+  const double reach = std::max(NEWTON_REACH * fmax, NEWTON_SCALE * pmax);
+  const double cut = dmax > reach ? reach / dmax : 1.0;
+  if (cut < 1.0) newton_cut++;
+  for (int q = 0; q < n; q++) p[q] = x[q] + cut * d[q];
+  floor_pressures();
+  // Where the map's derivative exceeds 1 (a throat that opens under its own pressure draws
+  // fluid faster than its volume grows), the Newton step heads for a solution below the
+  // cavitation floor; when the floor takes away more than half of it, the plain fixed-point
+  // step (p = G(x)) is taken instead (examples/vertical_well, lowvisc at step 17: the
+  // projection on the floor and the solve alternated)
+  if (cavitation) {
+    double kept = 0.0;
+    for (int q = 0; q < n; q++) kept = std::max(kept, std::fabs(p[q] - x[q]));
+    if (kept < 0.5 * cut * dmax) {
+      for (int q = 0; q < n; q++) p[q] = x[q] + f[q];
+      floor_pressures();
+      newton_fixed++;
+    }
+  }
   newton_krylov += k;
 }
 
@@ -1268,8 +1334,10 @@ void FixHFRACFlow::end_of_step()
   if (!built) return;
   update_apertures();
   fracture_volumes();
+  // the fluid's volume: the fractures' less the voids at the cavitation floor
   double vg = 0.0;
   for (double v : vf) vg += v;
+  for (double l : lag) vg -= l;
   const double inj = tot.injected - tot_start.injected, out = tot.outflow - tot_start.outflow,
                dm = tot.matrix - tot_start.matrix, dv = vg - vg_end;
   const double scale =
@@ -1350,6 +1418,55 @@ double FixHFRACFlow::node_value(int node) const
    one backward Euler step from p_start
 ------------------------------------------------------------------------- */
 
+/* ----------------------------------------------------------------------
+   Cavitation (cavitation P): the fluid pressure cannot fall below P. Where a crack opens faster
+   than the fluid can follow (a viscous fluid, the tips of a fracture in impermeable rock) the
+   pressure would otherwise fall to a suction that pulls the crack shut, the opening and closing
+   of the tip throats then alternate and the coupling does not converge (examples/vertical_well:
+   tip pores at -1.3 times the wellbore pressure, the coupling cycling over five states). The
+   opening then holds a void (the fluid lag) at the floor. Per node: p >= P, void L >= 0, and
+   L (p - P) = 0, with the mass balance storage + (V - L) - (V0 - L0) = fluxes + sources. The
+   node's equation is solved with p held at P by a pin, a storage PIN times its diagonal
+   centred on P: the pin's supply pin (P - p) is L. After each solve a free node below P is
+   pinned, a pinned node whose L would be negative (its void is filled) is freed, and the
+   system is solved again until the set stands (at most MAX_CAV solves).
+------------------------------------------------------------------------- */
+
+static constexpr double PIN = 1e8;
+
+// the pressures that a Newton step or a backtracking (not a solve) sets are projected on the
+// floor: below it the relaxation ran under a suction that no solve gives (examples/vertical_well,
+// lowvisc at step 17: a tip pore at -0.3 times the wellbore pressure, the coupling cycling)
+void FixHFRACFlow::floor_pressures()
+{
+  if (!cavitation) return;
+  for (int n = 0; n < nnodes; n++) p[n] = std::max(p[n], p_cav);
+}
+static constexpr int MAX_CAV = 50;
+
+int FixHFRACFlow::cavitation_update(const std::vector<double> &tdiag)
+{
+  const double dt = update->dt;
+  double pscale = std::fabs(p_cav);
+  for (int n = 0; n < nnodes; n++) pscale = std::max(pscale, std::fabs(p[n]));
+  // a node is pinned, or freed, once it is beyond the floor by more than the solve's
+  // rounding: at the floor itself a node freed and pinned by turns (examples/vertical_well,
+  // lowvisc at step 60: one node, 50 solves)
+  const double eps = 1e-10 * pscale;
+  int changed = 0;
+  for (int n = 0; n < nnodes; n++) {
+    if (!matrixflow && row_of_node[n] < 0) continue;    // not in the system
+    if (pin[n] == 0.0 && p[n] < p_cav - eps) {
+      pin[n] = PIN * (storage0[n] + beta[n] + tdiag[n] * dt);
+      changed++;
+    } else if (pin[n] > 0.0 && p[n] > p_cav + eps / PIN) {
+      pin[n] = 0.0;
+      changed++;
+    }
+  }
+  return changed;
+}
+
 void FixHFRACFlow::solve()
 {
   const double dt = update->dt;
@@ -1386,24 +1503,37 @@ void FixHFRACFlow::solve()
     if (!b.fixed) Q[b.node] += b.value;
   for (int n = 0; n < nnodes; n++) {
     diag[n] = (storage0[n] + beta[n]) / dt;
-    rhs[n] =
-        (storage0[n] * p_start[n] + beta[n] * p_used[n]) / dt + Q[n] - (vf[n] - vf_start[n]) / dt;
+    rhs[n] = (storage0[n] * p_start[n] + beta[n] * p_used[n]) / dt + Q[n] -
+        (vf[n] - vf_start[n]) / dt - lag_start[n] / dt;
   }
+  // the throats' part of the diagonal, for the pins of cavitation
+  std::vector<double> tdiag(nnodes, 0.0);
   for (int t = 0; t < nthroats; t++) {
     const Throat &th = throats[t];
     if (th.b == NOFLOW) continue;
     diag[th.a] += T[t];
-    if (th.b >= 0)
+    tdiag[th.a] += T[t];
+    if (th.b >= 0) {
       diag[th.b] += T[t];
-    else
+      tdiag[th.b] += T[t];
+    } else
       rhs[th.a] += T[t] * bnds[FIXED - th.b].value;
   }
+  // pins of the nodes held at the cavitation floor, PIN times the rest of their diagonal
+  const std::vector<double> diag_free = diag, rhs_free = rhs;
+  auto pin_rows = [&]() {
+    for (int n = 0; n < nnodes; n++) {
+      diag[n] = diag_free[n] + pin[n] / dt;
+      rhs[n] = rhs_free[n] + pin[n] * p_cav / dt;
+    }
+  };
+  if (cavitation) pin_rows();
   for (int n = 0; n < nnodes; n++)
     if (!(diag[n] > 0.0)) {
       if (!matrixflow && n >= npores)
         error->all(FLERR,
                    "Fix hfrac/flow: with matrix no the wellbore (node {}) has no broken "
-                   "throat to flow into at step {}",
+                   "throat to flow into at step {} and no storage (boundary rate store)",
                    n, update->ntimestep);
       error->all(FLERR, "Fix hfrac/flow: node {} has no storage and no conductance", n);
     }
@@ -1412,149 +1542,164 @@ void FixHFRACFlow::solve()
   // coupling iteration (relaxed)
   {
     std::vector<double> src0(nnodes), r0(nnodes);
-    for (int n = 0; n < nnodes; n++) src0[n] = Q[n] - (vf[n] - vf_start[n]) / dt;
+    for (int n = 0; n < nnodes; n++)
+      src0[n] = Q[n] - (vf[n] - vf_start[n]) / dt - lag_start[n] / dt;
     exact_residual(T, src0, r0);
     entry_merit = 0.0;
     for (int n = 0; n < nnodes; n++) entry_merit += r0[n] * r0[n] / diag[n];
     entry_merit = std::sqrt(entry_merit);
   }
 
-  // my rows, scaled to unit diagonal: D^-1/2 A D^-1/2 y = D^-1/2 b, p = D^-1/2 y
-  const int nrow = iupper - ilower + 1;
-  std::vector<int> rowptr(nrow + 1, 0), cols;
-  std::vector<double> vals, b(nrow), y(nrow);
-  std::vector<std::pair<int, double>> entries;
-  for (int r = 0; r < nrow; r++) {
-    const int n = node_of_row[ilower + r];
-    const double sn = 1.0 / std::sqrt(diag[n]);
-    entries.assign(1, {ilower + r, 1.0});
-    for (int k = node_throat_ptr[n]; k < node_throat_ptr[n + 1]; k++) {
-      const Throat &th = throats[node_throat[k]];
-      const int other = (th.a == n) ? th.b : th.a;
-      if (other < 0 || row_of_node[other] < 0) continue;    // outside, or not in the system
-      entries.emplace_back(row_of_node[other], -T[node_throat[k]] * sn / std::sqrt(diag[other]));
-    }
-    // one entry per column: a pore with two edges on a wellbore has two throats to its node,
-    // and hypre's SetValues keeps only the last of two entries in one column (this dropped a
-    // throat of such pores from the matrix before: 3 % residuals in in.well)
-    std::sort(entries.begin(), entries.end(),
-              [](const std::pair<int, double> &a, const std::pair<int, double> &b) {
-                return a.first < b.first;
-              });
-    for (size_t q = 0; q < entries.size(); q++) {
-      if (q > 0 && entries[q].first == entries[q - 1].first) {
-        vals.back() += entries[q].second;
-        continue;
-      }
-      cols.push_back(entries[q].first);
-      vals.push_back(entries[q].second);
-    }
-    rowptr[r + 1] = cols.size();
-    b[r] = rhs[n] * sn;
-    y[r] = p[n] / sn;
-  }
-
-  bool setup = reuse == 0 || dt != dt_setup || changed_since_setup >= reuse ||
-      last_iter > std::max(2 * setup_iter, setup_iter + 10);
-  if (setup) {
-    nsetup++;
-    dt_setup = dt;
-    changed_since_setup = 0;
-  }
-  solver->set_matrix(rowptr, cols, vals, setup);
-  diag_last = diag;
-  const double t1 = MPI_Wtime();
-  time_assemble += t1 - t0;
-  std::string msg;
-  // a failed solve with a reused preconditioner is retried with a new one before it stops
-  int err = solver->solve(b, y, last_iter, last_relres, msg), anyerr;
-  MPI_Allreduce(&err, &anyerr, 1, MPI_INT, MPI_MAX, world);
-  if (anyerr && !setup) {
-    nretry++;
-    nsetup++;
-    dt_setup = dt;
-    changed_since_setup = 0;
-    setup = true;
-    solver->set_matrix(rowptr, cols, vals, true);
+  // Cavitation: the active set of the nodes held at the floor, updated after each solve until
+  // it stands (see the comment at cavitation_update)
+  for (cav_rounds = 0;; cav_rounds++) {
+    // my rows, scaled to unit diagonal: D^-1/2 A D^-1/2 y = D^-1/2 b, p = D^-1/2 y
+    const int nrow = iupper - ilower + 1;
+    std::vector<int> rowptr(nrow + 1, 0), cols;
+    std::vector<double> vals, b(nrow), y(nrow);
+    std::vector<std::pair<int, double>> entries;
     for (int r = 0; r < nrow; r++) {
       const int n = node_of_row[ilower + r];
-      y[r] = p[n] * std::sqrt(diag[n]);
+      const double sn = 1.0 / std::sqrt(diag[n]);
+      entries.assign(1, {ilower + r, 1.0});
+      for (int k = node_throat_ptr[n]; k < node_throat_ptr[n + 1]; k++) {
+        const Throat &th = throats[node_throat[k]];
+        const int other = (th.a == n) ? th.b : th.a;
+        if (other < 0 || row_of_node[other] < 0) continue;    // outside, or not in the system
+        entries.emplace_back(row_of_node[other], -T[node_throat[k]] * sn / std::sqrt(diag[other]));
+      }
+      // one entry per column: a pore with two edges on a wellbore has two throats to its node,
+      // and hypre's SetValues keeps only the last of two entries in one column (this dropped a
+      // throat of such pores from the matrix before: 3 % residuals in in.well)
+      std::sort(entries.begin(), entries.end(),
+                [](const std::pair<int, double> &a, const std::pair<int, double> &b) {
+                  return a.first < b.first;
+                });
+      for (size_t q = 0; q < entries.size(); q++) {
+        if (q > 0 && entries[q].first == entries[q - 1].first) {
+          vals.back() += entries[q].second;
+          continue;
+        }
+        cols.push_back(entries[q].first);
+        vals.push_back(entries[q].second);
+      }
+      rowptr[r + 1] = cols.size();
+      b[r] = rhs[n] * sn;
+      y[r] = p[n] / sn;
     }
-    err = solver->solve(b, y, last_iter, last_relres, msg);
-    MPI_Allreduce(&err, &anyerr, 1, MPI_INT, MPI_MAX, world);
-  }
-  if (setup) setup_iter = last_iter;
-  if (anyerr)
-    error->all(FLERR,
-               "Fix hfrac/flow: the {} solve failed at step {} ({}): relative residual {:.3g} "
-               "after {} iterations, tol {:.3g}",
-               method == LinearSolver::PCG ? "PCG" : "GMRES", update->ntimestep, msg, last_relres,
-               last_iter, tol);
-  nsolve++;
-  t0 = MPI_Wtime();
-  gather_pressures(y, diag);
 
-  // Iterative refinement with exact residuals and fracture-cluster corrections (see refine):
-  // high-contrast cracks joined to no boundary are otherwise off by up to tol x the contrast
-  std::vector<double> src(nnodes);
-  for (int n = 0; n < nnodes; n++) src[n] = Q[n] - (vf[n] - vf_start[n]) / dt;
-  double bnorm = 0.0;
-  for (int n = 0; n < nnodes; n++) bnorm += rhs[n] * rhs[n] / diag[n];
-  bnorm = std::sqrt(bnorm);
-  const double cluster_tol = 10.0 * tol;
-  std::vector<double> r(nnodes);
-  double c = 0.0, last_rnorm = INFINITY;
-  for (refine_rounds = 0;; refine_rounds++) {
-    exact_residual(T, src, r);
-    c = coarse_correction(T, r);
-    if (c > 0.0) exact_residual(T, src, r);
-    double rnorm = 0.0;
-    for (int n = 0; n < nnodes; n++) rnorm += r[n] * r[n] / diag[n];
-    rnorm = std::sqrt(rnorm);
-    // converged; or at the rounding floor of the exact residual, which a refinement no longer
-    // lowers (about 1e-12 of the right-hand side)
-    if (c <= cluster_tol && (rnorm <= tol * bnorm || rnorm > 0.5 * last_rnorm)) break;
-    last_rnorm = rnorm;
-    if (refine_rounds == MAX_REFINE) {
-      // Shortcut (documented): should the refinement converge too slowly, the solve stops
-      // here, counted and reported, rather than stopping the run (not seen in the cases of
-      // examples/flow nor in in.well on packing seeds 1-10)
-      nshort++;
-      worst_short = std::max(worst_short, rnorm / std::max(bnorm, 1e-300));
-      if (nshort == 1 && comm->me == 0)
-        error->warning(FLERR,
-                       "Fix hfrac/flow: pressure solve left at residual {:.3g} of the "
-                       "right-hand side (tol {:.3g}) after {} refinements at step {}; further "
-                       "ones are counted at the end of the run",
-                       rnorm / std::max(bnorm, 1e-300), tol, MAX_REFINE, update->ntimestep);
-      break;
+    bool setup = reuse == 0 || dt != dt_setup || changed_since_setup >= reuse ||
+        last_iter > std::max(2 * setup_iter, setup_iter + 10);
+    if (setup) {
+      nsetup++;
+      dt_setup = dt;
+      changed_since_setup = 0;
     }
-    // correction: the scaled system with the residual as right-hand side, from zero
-    for (int row = 0; row < nrow; row++) {
-      const int n = node_of_row[ilower + row];
-      b[row] = r[n] / std::sqrt(diag[n]);
-      y[row] = 0.0;
-    }
-    int its;
-    // a correction that stops short of tol relative to its own (rounding-sized) right-hand
-    // side still lowers the residual: the loop judges it by the exact residual; only a
-    // hypre error or a non-finite answer stops the run
-    err = solver->solve(b, y, its, last_relres, msg);
-    last_iter += its;
-    err = err && (msg != "not converged" || !std::isfinite(last_relres));
+    solver->set_matrix(rowptr, cols, vals, setup);
+    diag_last = diag;
+    const double t1 = MPI_Wtime();
+    time_assemble += t1 - t0;
+    std::string msg;
+    // a failed solve with a reused preconditioner is retried with a new one before it stops
+    int err = solver->solve(b, y, last_iter, last_relres, msg), anyerr;
     MPI_Allreduce(&err, &anyerr, 1, MPI_INT, MPI_MAX, world);
+    if (anyerr && !setup) {
+      nretry++;
+      nsetup++;
+      dt_setup = dt;
+      changed_since_setup = 0;
+      setup = true;
+      solver->set_matrix(rowptr, cols, vals, true);
+      for (int r = 0; r < nrow; r++) {
+        const int n = node_of_row[ilower + r];
+        y[r] = p[n] * std::sqrt(diag[n]);
+      }
+      err = solver->solve(b, y, last_iter, last_relres, msg);
+      MPI_Allreduce(&err, &anyerr, 1, MPI_INT, MPI_MAX, world);
+    }
+    if (setup) setup_iter = last_iter;
     if (anyerr)
       error->all(FLERR,
-                 "Fix hfrac/flow: the {} solve of a refinement failed at step {} ({}): relative "
-                 "residual {:.3g}",
-                 method == LinearSolver::PCG ? "PCG" : "GMRES", update->ntimestep, msg,
-                 last_relres);
-    const std::vector<double> p_old = p;
-    std::fill(p.begin(), p.end(), 0.0);    // no correction of the nodes outside the system
-    gather_pressures(y, diag);             // the correction, into p
-    for (int n = 0; n < nnodes; n++) p[n] += p_old[n];
+                 "Fix hfrac/flow: the {} solve failed at step {} ({}): relative residual {:.3g} "
+                 "after {} iterations, tol {:.3g}",
+                 method == LinearSolver::PCG ? "PCG" : "GMRES", update->ntimestep, msg, last_relres,
+                 last_iter, tol);
+    nsolve++;
+    t0 = MPI_Wtime();
+    gather_pressures(y, diag);
+
+    // Iterative refinement with exact residuals and fracture-cluster corrections (see refine):
+    // high-contrast cracks joined to no boundary are otherwise off by up to tol x the contrast
+    std::vector<double> src(nnodes);
+    for (int n = 0; n < nnodes; n++) src[n] = Q[n] - (vf[n] - vf_start[n]) / dt - lag_start[n] / dt;
+    double bnorm = 0.0;
+    for (int n = 0; n < nnodes; n++) bnorm += rhs[n] * rhs[n] / diag[n];
+    bnorm = std::sqrt(bnorm);
+    const double cluster_tol = 10.0 * tol;
+    std::vector<double> r(nnodes);
+    double c = 0.0, last_rnorm = INFINITY;
+    for (refine_rounds = 0;; refine_rounds++) {
+      exact_residual(T, src, r);
+      c = coarse_correction(T, r);
+      if (c > 0.0) exact_residual(T, src, r);
+      double rnorm = 0.0;
+      for (int n = 0; n < nnodes; n++) rnorm += r[n] * r[n] / diag[n];
+      rnorm = std::sqrt(rnorm);
+      // converged; or at the rounding floor of the exact residual, which a refinement no longer
+      // lowers (about 1e-12 of the right-hand side)
+      if (c <= cluster_tol && (rnorm <= tol * bnorm || rnorm > 0.5 * last_rnorm)) break;
+      last_rnorm = rnorm;
+      if (refine_rounds == MAX_REFINE) {
+        // Shortcut (documented): should the refinement converge too slowly, the solve stops
+        // here, counted and reported, rather than stopping the run (not seen in the cases of
+        // examples/flow nor in in.well on packing seeds 1-10)
+        nshort++;
+        worst_short = std::max(worst_short, rnorm / std::max(bnorm, 1e-300));
+        if (nshort == 1 && comm->me == 0)
+          error->warning(FLERR,
+                         "Fix hfrac/flow: pressure solve left at residual {:.3g} of the "
+                         "right-hand side (tol {:.3g}) after {} refinements at step {}; further "
+                         "ones are counted at the end of the run",
+                         rnorm / std::max(bnorm, 1e-300), tol, MAX_REFINE, update->ntimestep);
+        break;
+      }
+      // correction: the scaled system with the residual as right-hand side, from zero
+      for (int row = 0; row < nrow; row++) {
+        const int n = node_of_row[ilower + row];
+        b[row] = r[n] / std::sqrt(diag[n]);
+        y[row] = 0.0;
+      }
+      int its;
+      // a correction that stops short of tol relative to its own (rounding-sized) right-hand
+      // side still lowers the residual: the loop judges it by the exact residual; only a
+      // hypre error or a non-finite answer stops the run
+      err = solver->solve(b, y, its, last_relres, msg);
+      last_iter += its;
+      err = err && (msg != "not converged" || !std::isfinite(last_relres));
+      MPI_Allreduce(&err, &anyerr, 1, MPI_INT, MPI_MAX, world);
+      if (anyerr)
+        error->all(FLERR,
+                   "Fix hfrac/flow: the {} solve of a refinement failed at step {} ({}): relative "
+                   "residual {:.3g}",
+                   method == LinearSolver::PCG ? "PCG" : "GMRES", update->ntimestep, msg,
+                   last_relres);
+      const std::vector<double> p_old = p;
+      std::fill(p.begin(), p.end(), 0.0);    // no correction of the nodes outside the system
+      gather_pressures(y, diag);             // the correction, into p
+      for (int n = 0; n < nnodes; n++) p[n] += p_old[n];
+    }
+    nrefine += refine_rounds;
+    if (!cavitation) break;
+    const int changed = cavitation_update(tdiag);
+    if (!changed) break;
+    if (cav_rounds + 1 >= MAX_CAV)
+      error->all(FLERR,
+                 "Fix hfrac/flow: the set of nodes at the cavitation pressure did not settle "
+                 "in {} solves at step {} ({} changed in the last)",
+                 MAX_CAV, update->ntimestep, changed);
+    changed_since_setup += changed;
+    pin_rows();
   }
-  nrefine += refine_rounds;
 
   account();
   time_gather += MPI_Wtime() - t0;
@@ -1587,8 +1732,10 @@ void FixHFRACFlow::account()
   vf_acc.resize(nnodes);
   for (int n = 0; n < nnodes; n++) {
     vf_acc[n] = vf[n] + beta[n] * (p[n] - p_used[n]);
+    // the void of a node at the cavitation floor: what its pin supplies (cavitation_update)
+    lag[n] = pin[n] > 0.0 ? pin[n] * (p_cav - p[n]) : 0.0;
     dm += storage0[n] * (p[n] - p_start[n]);
-    df += vf_acc[n] - vf_start[n];
+    df += vf_acc[n] - lag[n] - (vf_start[n] - lag_start[n]);
   }
   tot.injected = tot_start.injected + inj;
   tot.outflow = tot_start.outflow + out;
@@ -1623,7 +1770,10 @@ void FixHFRACFlow::exact_residual(const std::vector<double> &T, const std::vecto
 {
   const double dt = update->dt;
   for (int n = 0; n < nnodes; n++)
-    r[n] = (storage0[n] * (p_start[n] - p[n]) + beta[n] * (p_used[n] - p[n])) / dt + src[n];
+    r[n] = (storage0[n] * (p_start[n] - p[n]) + beta[n] * (p_used[n] - p[n]) +
+            pin[n] * (p_cav - p[n])) /
+            dt +
+        src[n];
   for (int t = 0; t < nthroats; t++) {
     const Throat &th = throats[t];
     if (th.b == NOFLOW) continue;
@@ -1694,7 +1844,7 @@ double FixHFRACFlow::coarse_correction(const std::vector<double> &T, const std::
         next[n] = z[n];
         continue;
       }
-      double d = (storage0[n] + beta[n]) / dt;
+      double d = (storage0[n] + beta[n] + pin[n]) / dt;
       std::vector<std::pair<int, double>> acc;
       for (int q = node_throat_ptr[n]; q < node_throat_ptr[n + 1]; q++) {
         const int t = node_throat[q];
@@ -1722,7 +1872,7 @@ double FixHFRACFlow::coarse_correction(const std::vector<double> &T, const std::
   std::vector<double> R(ncl, 0.0);
   std::vector<Eigen::Triplet<double>> E;
   for (int n = 0; n < nnodes; n++) {
-    const double sn = (storage0[n] + beta[n]) / dt;
+    const double sn = (storage0[n] + beta[n] + pin[n]) / dt;
     for (auto &ka : z[n]) {
       R[ka.first] += ka.second * r[n];
       for (auto &kb : z[n]) E.emplace_back(ka.first, kb.first, sn * ka.second * kb.second);
@@ -1844,20 +1994,41 @@ void FixHFRACFlow::post_force(int)
 
 void FixHFRACFlow::post_run()
 {
+  // the state a run ends in, when its last step was not one of the dump's: a run stopped early
+  // (fix halt) or one of at least N steps (not each of a loop of short runs)
+  if (dump_every && built && update->ntimestep % dump_every != 0 &&
+      (update->ntimestep < update->laststep || update->ntimestep - update->firststep >= dump_every))
+    write_dump();
   double setup = solver ? solver->setup_time : 0.0, solve = solver ? solver->solve_time : 0.0;
   if (comm->me == 0)
     utils::logmesg(lmp,
                    "fix hfrac/flow: {} solves, {} AMG setups, {} refinement solves, {} solves "
                    "retried with a new setup, {} solves left short of tol (worst residual "
                    "{:.3g}) in all; in this run {} coupling solves (at most {} in one "
-                   "sequence, {} GMRES iterations in Newton steps); this run's wall "
+                   "sequence, {} GMRES iterations in Newton steps, {} steps cut to the trust "
+                   "region, {} replaced by the fixed point); this run's wall "
                    "time in assembly {:.3f} s, AMG setup {:.3f} s, Krylov solve {:.3f} s, "
                    "gather and volumes {:.3f} s\n",
                    nsolve, nsetup, nrefine, nretry, nshort, worst_short, ncouple, couple_most,
-                   newton_krylov, time_assemble, setup, solve, time_gather);
+                   newton_krylov, newton_cut, newton_fixed, time_assemble, setup, solve,
+                   time_gather);
+  if (cavitation && comm->me == 0) {
+    int npin = 0;
+    double vol = 0.0;
+    for (int n = 0; n < nnodes; n++) {
+      npin += pin[n] > 0.0;
+      vol += lag[n];
+    }
+    utils::logmesg(lmp,
+                   "fix hfrac/flow: cavitation: {} nodes at the floor {:.6g}, void (fluid lag) "
+                   "{:.6g} of fracture storage {:.6g}\n",
+                   npin, p_cav, vol, tot.fracture + vol);
+  }
   ncouple = 0;
   couple_most = 0;
   newton_krylov = 0;
+  newton_cut = 0;
+  newton_fixed = 0;
 }
 
 double FixHFRACFlow::compute_vector(int n)

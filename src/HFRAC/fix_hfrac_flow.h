@@ -62,6 +62,8 @@ class FixHFRACFlow : public Fix, public HFRAC_NS::RelaxListener {
     int node;       // unknown (rate) or -1
     double flow;    // present flow rate into the rock
     double pressure;
+    double store;    // rate boundary: storage of the node (the wellbore's fluid)
+    bool has_p0;     // and its initial pressure given (start)
   };
   struct Source {    // injection at a rate into the pore nearest a point
     double x, y, rate;
@@ -96,6 +98,15 @@ class FixHFRACFlow : public Fix, public HFRAC_NS::RelaxListener {
   // state
   std::vector<double> p, p_start, vf, vf_start;    // node pressures, fracture volume per node
   std::vector<double> storage0;                    // n * area per node
+  // cavitation (see the .cpp): the floor, whether it is on, per node the pin coefficient of a
+  // node held at the floor (0: free) and the void (fluid lag) volume, in storage units, now
+  // and at the start of the step
+  bool cavitation;
+  double p_cav;
+  std::vector<double> pin, lag, lag_start;
+  int cav_rounds;    // active-set rounds of the last solve
+  int cavitation_update(const std::vector<double> &tdiag);
+  void floor_pressures();
   // Coupling (see the .cpp): per node the fracture compliance beta = dV/dp (secant), the
   // pressures the present geometry is in equilibrium with, the fracture volume the solve
   // accounts for (vf + beta (p - p_used)), and the last solve's volumes and p_used
@@ -108,6 +119,8 @@ class FixHFRACFlow : public Fix, public HFRAC_NS::RelaxListener {
   std::vector<double> diag_last;    // the diagonal of the last solve's matrix
   std::vector<double> open_dir;     // per throat: opening direction (0 0: closed)
   bigint newton_krylov;             // GMRES iterations of the Newton steps in this run
+  bigint newton_cut;                // Newton steps cut to the trust region in this run
+  bigint newton_fixed;              // and replaced by the plain fixed point
   void newton_step(const std::vector<double> &x);
   // backtracking of the coupling iteration: merit of the last solve's entry state, the last
   // accepted state and its merit, the step from it and the fraction of it now tried

@@ -1,0 +1,235 @@
+#!/usr/bin/env python3
+"""Hydraulic fracturing from a perforated horizontal wellbore (section 4.2 of the paper, Figs.
+8-9): runs in.horizontal on the upper half of the domain (the mirror line through the
+wellbore's axis), measures each perforation's crack and draws the stages.
+
+  ./hfrac python examples/horizontal_well/horizontal.py --seeds 1 --out OUT [--movie] [--progress]
+
+Writes OUT/sSEED/ (the run's files, result.json, stages.png, history.png, pngs/, growth.mp4
+with ffmpeg, vtk/) and prints per perforation when its crack started and how far it grew.
+"""
+import argparse
+import json
+import math
+import os
+import sys
+import time
+
+import numpy as np
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+sys.path.insert(0, os.path.join(HERE, "..", "vertical_well"))
+import vertical  # noqa: E402
+
+from hfrac import fracture, packing, run as hrun  # noqa: E402
+from hfrac.network import write_data  # noqa: E402
+from hfrac.units import Scales  # noqa: E402
+
+INPUT = os.path.join(HERE, "in.horizontal")
+# the paper's section 4.2: lambda 1e-10, a fluid of 0.8 Pa s in rock of k0 1e-19 m^2, the
+# vertical stress 80 MPa and the horizontal one half of it; E0 = 60 GPa (granite) makes the
+# vertical stress 80 MPa / (60 GPa / 1.279) = 1.7e-3 of the lattice's stress unit
+ROCK = {"E0": 60e9, "ct": 1e-9, "k0": 1e-19, "mu": 0.8}
+LAMBDA = 1e-10
+S_V_PA = 80e6
+# the sample (upper half): W x H, the stage from X0 to X1, the half wellbore's height RW, six
+# perforations of width 1 reaching HP above the axis
+W, H = 100.0, 50.0
+X0, X1, RW, HP = 20.0, 80.0, 1.5, 5.5
+PERFS = [25.0, 35.0, 45.0, 55.0, 65.0, 75.0]
+# the rate for K_m = 0.5 (per wing: each perforation's crack is one wing of a KGD, fed by a sixth
+# of the rate) with the M vertex of one such crack reaching 0.7 H at T_REACH
+K_M = 0.5
+T_REACH = 60.0
+
+
+def inputs():
+    E = vertical.E_LATTICE
+    stress = ROCK["E0"] / E
+    fstore = 1.0 / (ROCK["ct"] * stress)
+    Kp = 4.0 * math.sqrt(2.0 / math.pi) * vertical.K_IC
+    P = (Kp / K_M) ** 4 / E ** 3                 # mu' Q of one perforation's crack
+    L = 2 * 0.7 * H                               # a KGD of half-length 0.7 H (its mirror image)
+    Q1 = ((L / 0.6152) ** 6 * P / (E * T_REACH ** 4)) ** 0.25
+    mu_p = P / Q1
+    km = mu_p * LAMBDA / (12.0 * fstore)
+    Q = len(PERFS) * Q1 / 2.0                     # the half model takes half of the stage's rate
+    Lstar = math.sqrt(ROCK["k0"] / km)
+    s = Scales.for_lambda(LAMBDA, ROCK["k0"], ROCK["mu"], ROCK["E0"], Lstar, ROCK["ct"], E)
+    syy = S_V_PA / stress
+    phys = {"E0_Pa": ROCK["E0"], "ct_per_Pa": ROCK["ct"], "k0_m2": ROCK["k0"], "mu_Pa_s": ROCK["mu"],
+            "length_unit_m": Lstar, "time_unit_s": s.t, "stress_unit_Pa": stress,
+            "stage_rate_m2_per_s": s.rate_si(2 * Q * fstore), "vertical_stress_Pa": S_V_PA,
+            "horizontal_stress_Pa": 0.5 * S_V_PA,
+            "K_Ic_Pa_sqrt_m": vertical.K_IC * stress * math.sqrt(Lstar)}
+    return {"q": Q * fstore, "lam": LAMBDA, "km": km, "fstore": fstore, "mu_prime": mu_p,
+            "K_m_per_crack": K_M, "syy": syy, "sxx": 0.5 * syy, "physical": phys}
+
+
+def wellbore_area():
+    return (X1 - X0) * RW + len(PERFS) * 1.0 * (HP - RW)
+
+
+def run(out, seed, np_=1, steps=400, dt=0.5, progress=False):
+    os.makedirs(os.path.join(out, "frames"), exist_ok=True)
+    data = os.path.join(out, "hwell.data")
+    if not os.path.exists(data):
+        holes = [("rect", X0, -1.0, X1, RW)] + [("rect", x - 0.5, RW - 0.1, x + 0.5, HP)
+                                                 for x in PERFS]
+        net = packing.pack(W, H, seed=seed, holes=holes)
+        write_data(data, net)
+        packing.write_triangles(data + ".triangles", net)
+    par = inputs()
+    v = {"data": "hwell.data", "width": W, "height": H, "x0": X0, "x1": X1, "rw": RW, "hp": HP,
+         "q": par["q"], "wstore": wellbore_area(), "lam": par["lam"], "km": par["km"],
+         "aperture": vertical.APERTURE, "fstore": par["fstore"], "sxx": par["sxx"],
+         "syy": par["syy"], "pw0": par["syy"], "dt": dt, "steps": steps, "ystop": 0.7 * H, "seed": seed, "dump": 10}
+    for f in ("breaks.txt", "steps.txt"):
+        if os.path.exists(os.path.join(out, f)):
+            os.remove(os.path.join(out, f))
+    seen = [0, time.perf_counter()]
+    watch = (lambda: vertical.progress_lines(os.path.join(out, "steps.txt"), seen, 0.7 * H,
+                                             "highest break")) if progress else None
+    return hrun.run_input(out, INPUT, v, np_, watch), par
+
+
+def cracks(br, st):
+    """Per perforation: the broken beams nearest to it in x, the time its crack started, its
+    height above the perforation against time, its final height and lateral drift (the x of
+    its highest break less the perforation's: positive towards larger x), and whether it still
+    grew over the last quarter of the run."""
+    t_of_step = dict(zip(range(1, len(st) + 1), st[:, 0]))
+    k_of = np.argmin(np.abs(br[:, 4][:, None] - np.array(PERFS)[None, :]), axis=1) if len(br) \
+        else np.zeros(0, dtype=int)
+    out = []
+    tq = st[int(0.75 * len(st)), 0] if len(st) else 0.0
+    for k, x in enumerate(PERFS):
+        b = br[k_of == k]
+        b = b[b[:, 5] > HP - 1.0] if len(b) else b
+        if not len(b):
+            out.append({"x": x, "started": None, "height": 0.0, "drift": 0.0, "growing": False,
+                        "history": []})
+            continue
+        hist, top = [], 0.0
+        for s_ in range(1, len(st) + 1):
+            here = b[b[:, 0] <= s_]
+            top = float(here[:, 5].max() - HP) if len(here) else 0.0
+            hist.append([float(t_of_step[s_]), max(top, 0.0)])
+        i = int(np.argmax(b[:, 5]))
+        late = [h for t, h in hist if t >= tq]
+        out.append({"x": x, "started": float(t_of_step.get(int(b[:, 0].min()), 0.0)),
+                    "height": max(top, 0.0), "drift": float(b[i, 4] - x),
+                    "growing": bool(late and late[-1] > late[0] + 0.5), "history": hist})
+    return out
+
+
+def analyse(out, seed, wall, par):
+    br = fracture.read_breaks(os.path.join(out, "breaks.txt"))
+    st = fracture.read_steps(os.path.join(out, "steps.txt"))
+    st = st[st[:, 0] > 0]
+    prefix = os.path.join(out, "frames", "pores")
+    last = fracture.Frame(prefix, fracture.frames(prefix)[-1])
+    res = {"seed": seed, "wall_s": wall, "inputs": par, "steps": int(len(st)),
+           "time": float(st[-1, 0]), "broken": int(len(br))}
+    res.update(hrun.log_times(os.path.join(out, "log.lammps")))
+    res["s_per_broken_beam"] = wall / max(len(br), 1)
+    res["pattern"] = fracture.pattern(last, br, (0.5 * (X0 + X1), 0.0))
+    res["pressures"] = fracture.pressures(st, br)
+    eff = fracture.efficiency(st, store=wellbore_area())
+    res["efficiency"] = eff["efficiency"][-1]
+    res["cracks"] = cracks(br, st)
+    res["order"] = [c["x"] for c in sorted((c for c in res["cracks"] if c["started"] is not None),
+                                           key=lambda c: c["started"])]
+    res["wellbore_pressure"] = {"time": st[:, 0].tolist(), "p": st[:, 1].tolist(),
+                                "broken": st[:, 5].astype(int).tolist()}
+    json.dump(res, open(os.path.join(out, "result.json"), "w"), indent=1)
+    return res
+
+
+def pictures(out, res, movie=False):
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    xy, r, bonds = fracture.read_data(os.path.join(out, "hwell.data"))
+    prefix = os.path.join(out, "frames", "pores")
+    steps = fracture.frames(prefix)
+    picks = sorted({steps[int(round(f * (len(steps) - 1)))] for f in (0.25, 0.5, 0.75, 1.0)})
+    fig, axs = plt.subplots(len(picks), 1, figsize=(9, 2.6 * len(picks)))
+    axs = np.atleast_1d(axs)
+    for ax, s in zip(axs, picks):
+        fr = fracture.Frame(prefix, s)
+        lc = fracture.draw(fr, xy, ax, colour="pressure", cmap="plasma")
+        ax.add_patch(plt.Rectangle((X0, 0), X1 - X0, RW, color="k"))
+        for x in PERFS:
+            ax.add_patch(plt.Rectangle((x - 0.5, RW), 1.0, HP - RW, color="k"))
+        ax.set_xlim(0, W)
+        ax.set_ylim(0, H)
+        ax.set_aspect("equal")
+        ax.set_title(f"t = {fr.time:.3g}")
+        fig.colorbar(lc, ax=ax, label="p / E")
+    fig.tight_layout()
+    fig.savefig(os.path.join(out, "stages.png"), dpi=90)
+    plt.close(fig)
+    fig, ax = plt.subplots(1, 2, figsize=(11, 4))
+    wp = res["wellbore_pressure"]
+    ax[0].plot(wp["time"], wp["p"], "b-")
+    ax[0].set_xlabel("time")
+    ax[0].set_ylabel("wellbore pressure p / E")
+    for c in res["cracks"]:
+        if c["history"]:
+            h = np.array(c["history"])
+            ax[1].plot(h[:, 0], h[:, 1], label=f"x = {c['x']:g}")
+    ax[1].set_xlabel("time")
+    ax[1].set_ylabel("crack height above its perforation")
+    ax[1].legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(os.path.join(out, "history.png"), dpi=90)
+    plt.close(fig)
+    os.makedirs(os.path.join(out, "pngs"), exist_ok=True)
+    pngs = []
+    for s in steps:
+        fr = fracture.Frame(prefix, s)
+        fig, ax = plt.subplots(figsize=(8, 4.4))
+        lc = fracture.draw(fr, xy, ax, colour="pressure", cmap="plasma")
+        lc.set_clim(0.0, max(res["pressures"]["max"], 1e-12))
+        ax.add_patch(plt.Rectangle((X0, 0), X1 - X0, RW, color="k"))
+        ax.set_xlim(0, W)
+        ax.set_ylim(0, H)
+        ax.set_aspect("equal")
+        ax.set_title(f"t = {fr.time:.3g}")
+        p = os.path.join(out, "pngs", f"frame_{s:06d}.png")
+        fig.savefig(p, dpi=70)
+        plt.close(fig)
+        pngs.append(p)
+    if movie:
+        fracture.movie(pngs, os.path.join(out, "growth.mp4"))
+    last = fracture.Frame(prefix, steps[-1])
+    os.makedirs(os.path.join(out, "vtk"), exist_ok=True)
+    fracture.write_vtk(os.path.join(out, "vtk", f"step{last.step}"), last, xy, r, bonds)
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--seeds", nargs="+", type=int, default=[1])
+    ap.add_argument("--steps", type=int, default=400)
+    ap.add_argument("--np", type=int, default=1)
+    ap.add_argument("--movie", action="store_true")
+    ap.add_argument("--progress", action="store_true")
+    ap.add_argument("--out", default=os.path.join(os.getcwd(), "horizontal_well"))
+    a = ap.parse_args(argv)
+    for seed in a.seeds:
+        out = os.path.join(os.path.abspath(a.out), f"s{seed}")
+        print(f"packing seed {seed}, {W:g} x {H:g} (upper half): {out}", flush=True)
+        wall, par = run(out, seed, a.np, a.steps, progress=a.progress)
+        res = analyse(out, seed, wall, par)
+        pictures(out, res, a.movie)
+        print(f"  {res['broken']} broken beams in {wall:.0f} s; cracks started in the order of "
+              f"x = {res['order']}", flush=True)
+        for c in res["cracks"]:
+            print(f"  perforation x = {c['x']:4.0f}: started at t = {c['started']}, height "
+                  f"{c['height']:.1f}, drift {c['drift']:+.1f}, "
+                  f"{'still growing' if c['growing'] else 'stopped'}", flush=True)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,318 @@
+#!/usr/bin/env python3
+"""Hydraulic fracturing from a vertical well (section 4.1 of the paper, Figs. 5-7): runs
+in.vertical for one or more cases and packing seeds, measures each pattern (hfrac.fracture)
+and draws it.
+
+  ./hfrac python examples/vertical_well/vertical.py --cases high half lowvisc --seeds 1 2 3 \
+      --width 100 --out OUT [--np 2] [--movie] [--progress]
+
+Cases (README.md): high (the high rate and the high viscosity, Figs. 6a and 7a), half (half
+the rate, Fig. 6b), lowvisc (the high rate with 100 times lower viscosity: lambda 100 times
+larger, Fig. 7b). Writes OUT/CASE_sSEED/ (the run's files, result.json, pattern.png,
+history.png, frames/*.png, growth.mp4 with ffmpeg, vtk/*.vtu) and OUT/summary.json, summary.md.
+"""
+import argparse
+import json
+import math
+import os
+import time
+
+import numpy as np
+
+from hfrac import fracture, packing, run as hrun
+from hfrac.network import write_data
+from hfrac.units import Scales
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+INPUT = os.path.join(HERE, "in.vertical")
+
+# the lattice (potentials/huang2013.hfrac): plane Young's modulus and the toughness measured by
+# examples/crack (case toughness)
+E_LATTICE = 1.279
+K_IC = 4.5e-3
+# the rock and fluid of the paper's section 4.1: E0 = 30 GPa, c_T = 1e-9 1/Pa, k0 = 1e-19 m^2,
+# mu = 1e-2 Pa s, lambda = 1e-8
+ROCK = {"E0": 30e9, "ct": 1e-9, "k0": 1e-19, "mu": 1e-2}
+LAMBDA = 1e-8
+# the scene: a well of radius RW (disc centres) at the centre, hydrostatic confinement S, the
+# wellbore's storage its area (c_f = c_T), residual aperture of a broken beam
+RW = 2.0
+S_CONF = 1e-3
+APERTURE = 1e-3
+# the high rate is chosen for K_m = 1 (toughness K_IC, viscosity mu') and a plane-strain KGD
+# M vertex reaching 0.35 of the width at time T_REACH of the 100 x 100 scene
+K_M_HIGH = 1.0
+T_REACH = 40.0
+
+
+def inputs(width, case, K_m_high=K_M_HIGH):
+    """The dimensionless inputs of a case (rate q, lam, km, fstore) and their physical
+    equivalent (hfrac.units) with its dimensionless toughness K_m."""
+    fstore = 1.0 / (ROCK["ct"] * ROCK["E0"] / E_LATTICE)
+    Kp = 4.0 * math.sqrt(2.0 / math.pi) * K_IC
+    # the high-rate case: E'^3 mu' Q = (K' / K_m)^4, and the M vertex L(T) = 0.35 x 100
+    P = (Kp / K_m_high) ** 4 / E_LATTICE ** 3
+    L = 0.35 * 100.0
+    Q = ((L / 0.6152) ** 6 * P / (E_LATTICE * T_REACH ** 4)) ** 0.25    # volume rate
+    mu_p = P / Q
+    km = mu_p * LAMBDA / (12.0 * fstore)
+    lam = LAMBDA
+    if case == "half":
+        Q *= 0.5
+    elif case == "lowvisc":
+        lam *= 100.0
+    elif case != "high":
+        raise ValueError(f"unknown case {case!r}: use high, half or lowvisc")
+    mu_p = 12.0 * km * fstore / lam
+    K_m = Kp * (E_LATTICE ** 3 * mu_p * Q) ** -0.25
+    # the physical equivalent: the length unit from kmatrix = k0 / L*^2, the time unit from
+    # lambda with the rock's k0 and the fluid's viscosity (mu 100 times lower for lowvisc)
+    mu = ROCK["mu"] * LAMBDA / lam
+    Lstar = math.sqrt(ROCK["k0"] / km)
+    s = Scales.for_lambda(lam, ROCK["k0"], mu, ROCK["E0"], Lstar, ROCK["ct"], E_LATTICE)
+    phys = {"E0_Pa": ROCK["E0"], "ct_per_Pa": ROCK["ct"], "k0_m2": ROCK["k0"], "mu_Pa_s": mu,
+            "length_unit_m": Lstar, "time_unit_s": s.t, "stress_unit_Pa": s.stress,
+            "rate_m2_per_s": s.rate_si(Q * fstore), "confining_stress_Pa": s.pressure_si(S_CONF),
+            "sample_side_m": width * Lstar, "K_Ic_Pa_sqrt_m": K_IC * s.stress * math.sqrt(Lstar)}
+    return {"q": Q * fstore, "Q_volume": Q, "lam": lam, "km": km, "fstore": fstore,
+            "mu_prime": mu_p, "K_m": K_m, "physical": phys}
+
+
+def run_case(out, case, width, seed, np_=1, steps=400, dt=0.5, progress=False, matrix="no",
+             extra=None, K_m_high=K_M_HIGH):
+    """Build the packing and run one case in out; returns the wall time."""
+    os.makedirs(os.path.join(out, "frames"), exist_ok=True)
+    data = os.path.join(out, "well.data")
+    c = 0.5 * width
+    if not os.path.exists(data):
+        net = packing.pack(width, width, seed=seed, holes=[("circle", c, c, RW)])
+        write_data(data, net)
+        packing.write_triangles(data + ".triangles", net)
+    par = inputs(width, case, K_m_high)
+    v = {"data": "well.data", "width": width, "xc": c, "yc": c, "rw": RW,
+         "wstore": math.pi * RW * RW, "q": par["q"], "lam": par["lam"], "km": par["km"],
+         "aperture": APERTURE, "fstore": par["fstore"], "s": S_CONF, "dt": dt, "steps": steps,
+         "rstop": 0.35 * width, "matrix": matrix, "seed": seed, "dump": 10}
+    v.update(extra or {})
+    for f in ("breaks.txt", "steps.txt"):
+        if os.path.exists(os.path.join(out, f)):
+            os.remove(os.path.join(out, f))
+    seen = [0, time.perf_counter()]
+    watch = (lambda: progress_lines(os.path.join(out, "steps.txt"), seen, 0.35 * width,
+                                    "farthest break")) if progress else None
+    wall = hrun.run_input(out, INPUT, v, np_, watch)
+    return wall, par
+
+
+def progress_lines(steps_path, seen, stop, what):
+    """Print the steps a run has written since the last call (time, wellbore pressure, broken
+    beams, and the stop measure: the farthest or highest break); seen: [rows printed, start
+    time]."""
+    if not os.path.exists(steps_path):
+        return
+    rows = [l.split() for l in open(steps_path) if l.strip() and not l.startswith("#")]
+    for r in rows[seen[0]:]:
+        if len(r) >= 8 and float(r[0]) > 0:
+            print(f"  {time.perf_counter() - seen[1]:6.0f} s  time {float(r[0]):7.2f}  wellbore "
+                  f"pressure {float(r[1]):.4g}  broken beams {int(float(r[5])):5d}  {what} "
+                  f"{float(r[7]):5.1f} (stops at {stop:.0f})", flush=True)
+    seen[0] = len(rows)
+
+
+def analyse(out, case, width, seed, wall, par, np_=1):
+    """Measures of a finished run (result.json) and its pictures."""
+    c = (0.5 * width, 0.5 * width)
+    br = fracture.read_breaks(os.path.join(out, "breaks.txt"))
+    st = fracture.read_steps(os.path.join(out, "steps.txt"))
+    st = st[st[:, 0] > 0]
+    prefix = os.path.join(out, "frames", "pores")
+    fsteps = fracture.frames(prefix)
+    last = fracture.Frame(prefix, fsteps[-1])
+    res = {"case": case, "width": width, "seed": seed, "ranks": np_, "wall_s": wall,
+           "inputs": par, "steps": int(len(st)), "time": float(st[-1, 0])}
+    res.update(hrun.log_times(os.path.join(out, "log.lammps")))
+    res["broken"] = int(len(br))
+    res["s_per_broken_beam"] = wall / max(len(br), 1)
+    res["pattern"] = fracture.pattern(last, br, c)
+    res["history"] = [fracture.pattern(fracture.Frame(prefix, s), br, c) for s in fsteps]
+    res["pressures"] = fracture.pressures(st, br)
+    eff = fracture.efficiency(st, store=math.pi * RW * RW)
+    res["efficiency"] = {"final": eff["efficiency"][-1], "fracture": eff["fracture"][-1],
+                         "leaked": eff["leaked"][-1], "wellbore": eff["wellbore"][-1],
+                         "injected": eff["injected"][-1]}
+    res["wellbore_pressure"] = {"time": st[:, 0].tolist(), "p": st[:, 1].tolist(),
+                                "broken": st[:, 5].astype(int).tolist()}
+    json.dump(res, open(os.path.join(out, "result.json"), "w"), indent=1)
+    return res
+
+
+def pictures(out, res, movie=False):
+    """pattern.png (fractures by aperture and by pressure at the last frame), history.png
+    (wellbore pressure and broken beams against time, fluid stored and leaked), one png per
+    frame and an mp4 of them, and VTK files of the last frame."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    w = res["width"]
+    xy, r, bonds = fracture.read_data(os.path.join(out, "well.data"))
+    prefix = os.path.join(out, "frames", "pores")
+    fsteps = fracture.frames(prefix)
+    last = fracture.Frame(prefix, fsteps[-1])
+    c = 0.5 * w
+
+    def frame_axes(ax, fr, colour):
+        lc = fracture.draw(fr, xy, ax, colour=colour, cmap="viridis" if colour == "aperture" else "plasma")
+        ax.add_patch(plt.Circle((c, c), RW, color="k"))
+        ax.set_xlim(0, w)
+        ax.set_ylim(0, w)
+        ax.set_aspect("equal")
+        return lc
+
+    fig, ax = plt.subplots(1, 2, figsize=(11, 5))
+    lc = frame_axes(ax[0], last, "aperture")
+    fig.colorbar(lc, ax=ax[0], label="aperture (bond lengths)")
+    ax[0].set_title(f"{res['case']}, seed {res['seed']}: {res['broken']} broken beams, t = {last.time:.3g}")
+    lc = frame_axes(ax[1], last, "pressure")
+    fig.colorbar(lc, ax=ax[1], label="pressure p / E")
+    ax[1].set_title("fractures by fluid pressure")
+    fig.tight_layout()
+    fig.savefig(os.path.join(out, "pattern.png"), dpi=100)
+    plt.close(fig)
+
+    wp = res["wellbore_pressure"]
+    fig, ax = plt.subplots(figsize=(6.5, 4))
+    ax.plot(wp["time"], wp["p"], "b-")
+    ax.set_xlabel("time")
+    ax.set_ylabel("wellbore pressure p / E", color="b")
+    a2 = ax.twinx()
+    a2.step(wp["time"], wp["broken"], "r-", where="post")
+    a2.set_ylabel("broken beams", color="r")
+    ax.set_title(f"breakdown {res['pressures']['breakdown']:.3g}, propagation "
+                 f"{res['pressures']['propagation']:.3g}")
+    fig.tight_layout()
+    fig.savefig(os.path.join(out, "history.png"), dpi=100)
+    plt.close(fig)
+
+    os.makedirs(os.path.join(out, "pngs"), exist_ok=True)
+    vmax = max(res["pattern"]["max_aperture"], 1e-12)
+    pngs = []
+    for s in fsteps:
+        fr = fracture.Frame(prefix, s)
+        fig, ax = plt.subplots(figsize=(5, 5))
+        lc = frame_axes(ax, fr, "aperture")
+        lc.set_clim(0.0, vmax)
+        ax.set_title(f"t = {fr.time:.3g}, {int((fracture.read_breaks(os.path.join(out, 'breaks.txt'))[:, 0] <= s).sum())} broken beams")
+        p = os.path.join(out, "pngs", f"frame_{s:06d}.png")
+        fig.savefig(p, dpi=80)
+        plt.close(fig)
+        pngs.append(p)
+    if movie:
+        fracture.movie(pngs, os.path.join(out, "growth.mp4"))
+    os.makedirs(os.path.join(out, "vtk"), exist_ok=True)
+    fracture.write_vtk(os.path.join(out, "vtk", f"step{last.step}"), last, xy, r, bonds)
+
+
+def summary(results):
+    """Mean and sd over seeds of each case's figures."""
+    rows = {}
+    for r in results:
+        rows.setdefault(r["case"], []).append(r)
+    keys = [("broken", lambda r: r["broken"]), ("length", lambda r: r["pattern"]["length"]),
+            ("radius", lambda r: r["pattern"]["radius"]), ("tips", lambda r: r["pattern"]["tips"]),
+            ("branch_points", lambda r: r["pattern"]["branch_points"]),
+            ("branches", lambda r: r["pattern"]["branches"]),
+            ("arms", lambda r: r["pattern"]["arms_at_half_radius"]),
+            ("box_dimension", lambda r: r["pattern"]["box_dimension"]),
+            ("stimulated_area", lambda r: r["pattern"]["stimulated_area"]),
+            ("max_aperture", lambda r: r["pattern"]["max_aperture"]),
+            ("breakdown", lambda r: r["pressures"]["breakdown"]),
+            ("propagation", lambda r: r["pressures"]["propagation"]),
+            ("efficiency", lambda r: r["efficiency"]["final"]),
+            ("time", lambda r: r["time"]), ("wall_s", lambda r: r["wall_s"]),
+            ("s_per_broken_beam", lambda r: r["s_per_broken_beam"])]
+    out = {}
+    for case, all_rs in rows.items():
+        rs = [r for r in all_rs if "failed" not in r]
+        out[case] = {"seeds": [r["seed"] for r in rs],
+                     "failed": {str(r["seed"]): r["failed"] for r in all_rs if "failed" in r},
+                     "K_m": rs[0]["inputs"]["K_m"] if rs else float("nan")}
+        if not rs:
+            continue
+        for k, f in keys:
+            v = np.array([f(r) for r in rs], dtype=float)
+            out[case][k] = {"mean": float(np.nanmean(v)), "sd": float(np.nanstd(v)),
+                            "values": v.tolist()}
+    return out
+
+
+def markdown(summ):
+    cols = ["broken", "radius", "length", "tips", "branch_points", "arms", "box_dimension",
+            "stimulated_area", "max_aperture", "breakdown", "propagation", "efficiency", "time",
+            "wall_s"]
+    lines = ["| case | K_m | " + " | ".join(cols) + " |", "|---|---|" + "---|" * len(cols)]
+    notes = []
+    for case, s in summ.items():
+        if s["seeds"]:
+            lines.append(f"| {case} ({len(s['seeds'])} seeds) | {s['K_m']:.2f} | " + " | ".join(
+                f"{s[c]['mean']:.3g} ± {s[c]['sd']:.2g}" for c in cols) + " |")
+        for seed, msg in s["failed"].items():
+            notes.append(f"- {case}, packing seed {seed}: stopped: {msg}")
+    return "\n".join(lines + [""] + notes) + "\n"
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--cases", nargs="+", default=["high"])
+    ap.add_argument("--seeds", nargs="+", type=int, default=[1])
+    ap.add_argument("--width", type=float, default=100.0)
+    ap.add_argument("--steps", type=int, default=400)
+    ap.add_argument("--dt", type=float, default=0.5)
+    ap.add_argument("--np", type=int, default=1)
+    ap.add_argument("--Km", type=float, default=K_M_HIGH,
+                    help=f"K_m of the high case (default {K_M_HIGH}); the others follow from it")
+    ap.add_argument("--matrix", default="no", choices=["yes", "no"])
+    ap.add_argument("--movie", action="store_true", help="write growth.mp4 (needs ffmpeg)")
+    ap.add_argument("--progress", action="store_true")
+    ap.add_argument("--out", default=os.path.join(os.getcwd(), "vertical_well"))
+    ap.add_argument("--summary", action="store_true",
+                    help="only gather OUT/*/result.json into OUT/summary.json and summary.md")
+    a = ap.parse_args(argv)
+    results = []
+    if a.summary:
+        for d in sorted(os.listdir(a.out)):
+            f = os.path.join(a.out, d, "result.json")
+            if os.path.exists(f):
+                results.append(json.load(open(f)))
+    for case in ([] if a.summary else a.cases):
+        for seed in a.seeds:
+            out = os.path.join(os.path.abspath(a.out), f"{case}_s{seed}")
+            print(f"{case}, packing seed {seed}, {a.width:g} x {a.width:g}: {out}", flush=True)
+            try:
+                wall, par = run_case(out, case, a.width, seed, a.np, a.steps, a.dt, a.progress,
+                                     a.matrix, K_m_high=a.Km)
+            except RuntimeError as e:
+                # a run that stops with an error is reported, with its message, and the others go on
+                msg = [l for l in str(e).splitlines() if l.startswith("ERROR")]
+                res = {"case": case, "seed": seed, "width": a.width,
+                       "failed": msg[0] if msg else str(e)[-300:]}
+                json.dump(res, open(os.path.join(out, "result.json"), "w"), indent=1)
+                print(f"  stopped: {res['failed']}", flush=True)
+                results.append(res)
+                continue
+            res = analyse(out, case, a.width, seed, wall, par, a.np)
+            pictures(out, res, a.movie)
+            p = res["pattern"]
+            print(f"  {res['broken']} broken beams in {wall:.0f} s ({res['s_per_broken_beam']:.2f} s "
+                  f"each), radius {p['radius']:.1f}, {p['tips']} tips, {p['branch_points']} branch "
+                  f"points, D = {p['box_dimension']:.2f}, breakdown pressure "
+                  f"{res['pressures']['breakdown']:.3g}; pictures in {out}", flush=True)
+            results.append(res)
+    summ = summary(results)
+    os.makedirs(a.out, exist_ok=True)
+    json.dump(summ, open(os.path.join(a.out, "summary.json"), "w"), indent=1)
+    open(os.path.join(a.out, "summary.md"), "w").write(markdown(summ))
+    print(markdown(summ))
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,156 @@
+"""The vertical-well scene (examples/vertical_well) on a small sample, fix hfrac/flow's
+cavitation floor and wellbore storage, and the pattern measures of hfrac.fracture."""
+import json
+import math
+import os
+import sys
+
+import numpy as np
+import pytest
+
+from conftest import TOP
+
+sys.path.insert(0, os.path.join(TOP, "examples", "vertical_well"))
+import vertical  # noqa: E402
+
+from hfrac import fracture  # noqa: E402
+
+WIDTH = 40.0
+
+
+def scene(tmp, name, seed=2, np_=1, **extra):
+    """The high case on a 40 x 40 sample, stopped once a break lies 14 from the well."""
+    out = os.path.join(str(tmp), name)
+    v = {"rstop": 14}
+    v.update(extra)
+    wall, par = vertical.run_case(out, "high", WIDTH, seed, np_=np_, steps=80, extra=v)
+    return out, par
+
+
+@pytest.fixture(scope="module")
+def small(tmp_path_factory):
+    return scene(tmp_path_factory.mktemp("vw"), "cav")
+
+
+def pores_min_max(out):
+    lo, hi = [], []
+    prefix = os.path.join(out, "frames", "pores")
+    for s in fracture.frames(prefix):
+        p = fracture.Frame(prefix, s).pores[:, 2]
+        lo.append(p.min())
+        hi.append(p.max())
+    return min(lo), max(hi)
+
+
+def test_cavitation_floor_holds_and_fluid_balances(small):
+    out, par = small
+    lo, hi = pores_min_max(out)
+    # the pins hold the floor (0) to 1e-8 of the node's diagonal: far below the pressures
+    assert lo > -1e-6 * hi
+    st = fracture.read_steps(os.path.join(out, "steps.txt"))
+    inj, stored, frac = st[:, 2], st[:, 3], st[:, 4]
+    # no outflow: injected = matrix and wellbore storage + fluid in fractures (voids excluded)
+    assert np.max(np.abs(inj - stored - frac)) <= 1e-9 * inj.max()
+    log = open(os.path.join(out, "log.lammps")).read()
+    tail = log.split("cavitation:")[-1].split("\n")[0]
+    nodes, void = int(tail.split()[0]), float(tail.split("lag)")[1].split()[0])
+    assert nodes > 0 and void > 0.0
+    # the wellbore storage: until the first break the pressure is the injected volume over
+    # the well's area (c_f = c_T)
+    before = st[st[:, 5] == 0]
+    area = math.pi * vertical.RW ** 2
+    assert np.allclose(before[:, 1], before[:, 2] / area, rtol=1e-9)
+
+
+def test_without_the_floor_tip_pores_go_to_suction(small, tmp_path):
+    out, _ = scene(tmp_path, "nocav", cav="no")
+    lo, hi = pores_min_max(out)
+    # a tension in the fluid of a sizeable fraction of the wellbore pressure (measured -0.7)
+    assert lo < -0.2 * hi
+
+
+def test_a_floor_below_every_pressure_changes_nothing(tmp_path):
+    a, _ = scene(tmp_path, "no", cav="no", rstop=8)
+    b, _ = scene(tmp_path, "low", cav=-1.0, rstop=8)
+    ba = fracture.read_breaks(os.path.join(a, "breaks.txt"))
+    bb = fracture.read_breaks(os.path.join(b, "breaks.txt"))
+    assert len(ba) == len(bb) and np.array_equal(ba[:, 1:3], bb[:, 1:3])
+    sa = fracture.read_steps(os.path.join(a, "steps.txt"))
+    sb = fracture.read_steps(os.path.join(b, "steps.txt"))
+    assert np.allclose(sa[:, 1], sb[:, 1], rtol=1e-9, atol=0)
+
+
+def test_scene_measures_and_pictures(small):
+    out, par = small
+    res = vertical.analyse(out, "high", WIDTH, 2, 1.0, par)
+    vertical.pictures(out, res)
+    p = res["pattern"]
+    # stopped once a break lies 14 from the well: the pattern's radius is just past it
+    assert 14.0 < p["radius"] < 16.0
+    # a crack from the well: tips at least two (its ends), length at least its radius
+    assert p["tips"] >= 2 and p["length"] > p["radius"]
+    assert 0.0 < p["max_aperture"] < 0.5
+    # apertures fall with distance from the well (the first ring against the last)
+    ring = p["aperture_by_distance"]
+    assert ring[0]["aperture"] > ring[-1]["aperture"]
+    # breakdown: the wall fails above the confinement (2 S for a hole in hydrostatic
+    # compression: the hoop stress at the wall is p - 2 S) and below 2 S plus a few times the
+    # lattice's tensile strength (1.5e-3 to 2.2e-3, examples/uniaxial)
+    assert 2 * vertical.S_CONF < res["pressures"]["breakdown"] < 2 * vertical.S_CONF + 6e-3
+    assert 0.0 < res["efficiency"]["final"] <= 1.0
+    for f in ("pattern.png", "history.png", "result.json"):
+        assert os.path.getsize(os.path.join(out, f)) > 0
+    assert json.load(open(os.path.join(out, "result.json")))["broken"] == res["broken"]
+    vtk = os.listdir(os.path.join(out, "vtk"))
+    assert any(v.endswith("_fractures.vtu") for v in vtk)
+    import meshio
+    m = meshio.read(os.path.join(out, "vtk", [v for v in vtk if v.endswith("_fractures.vtu")][0]))
+    assert len(m.cells_dict["line"]) > 0
+
+
+def test_the_scene_on_two_ranks_breaks_the_same_beams(small, tmp_path):
+    out, _ = small
+    two, _ = scene(tmp_path, "np2", np_=2)
+    b1 = fracture.read_breaks(os.path.join(out, "breaks.txt"))
+    b2 = fracture.read_breaks(os.path.join(two, "breaks.txt"))
+    assert len(b1) == len(b2) and np.array_equal(b1[:, :3], b2[:, :3])
+
+
+class FakeFrame:
+    """Pores and throats as a fix hfrac/flow dump holds them."""
+
+    def __init__(self, nodes, edges, aperture=0.01):
+        self.step, self.time = 1, 1.0
+        self.pores = np.array([[x, y, 0.0, 1.0] for x, y in nodes])
+        self.throats = np.array([[i + 1, i + 2, a, b, 1, aperture, 1.0] for i, (a, b) in
+                                 enumerate(edges)], dtype=float)
+
+    def broken(self):
+        return self.throats
+
+
+def test_graph_of_a_y_shaped_fracture():
+    # three arms of 4 throats from a centre node 0
+    nodes, edges = [(0.0, 0.0)], []
+    for k in range(3):
+        ang = 2 * math.pi * k / 3
+        prev = 0
+        for j in range(1, 5):
+            nodes.append((j * math.cos(ang), j * math.sin(ang)))
+            edges.append((prev, len(nodes) - 1))
+            prev = len(nodes) - 1
+    g = fracture.fracture_graph(FakeFrame(nodes, edges))
+    deg = dict(g.degree())
+    assert sorted(deg.values()).count(1) == 3 and max(deg.values()) == 3
+    assert len(fracture.branches(g)) == 3
+    assert sum(len(c) for c in fracture.branches(g)) == 12
+
+
+def test_box_dimension_of_a_line_and_a_plane():
+    line = np.column_stack([np.linspace(0, 100, 2001), np.zeros(2001)])
+    D, _, _ = fracture.box_dimension(line, 2.0, 25.0)
+    assert abs(D - 1.0) < 0.05
+    g = np.arange(0, 100, 0.5)
+    plane = np.array([(x, y) for x in g for y in g])
+    D, _, _ = fracture.box_dimension(plane, 2.0, 25.0)
+    assert abs(D - 2.0) < 0.1
