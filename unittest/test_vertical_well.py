@@ -85,8 +85,11 @@ def test_scene_measures_and_pictures(small):
     res = vertical.analyse(out, "high", WIDTH, 2, 1.0, par)
     vertical.pictures(out, res)
     p = res["pattern"]
-    # stopped once a break lies 14 from the well: the pattern's radius is just past it
-    assert 14.0 < p["radius"] < 16.0
+    # stopped at the first step with a disc that lost a bond beyond 14 from the well; the
+    # pattern's radius (bond midpoints) lies within half a bond (0.7) of that disc's distance
+    st = fracture.read_steps(os.path.join(out, "steps.txt"))
+    assert st[-2, 7] <= 14.0 < st[-1, 7]
+    assert abs(p["radius"] - st[-1, 7]) < 0.7
     # a crack from the well: tips at least two (its ends), length at least its radius
     assert p["tips"] >= 2 and p["length"] > p["radius"]
     assert 0.0 < p["max_aperture"] < 0.5
@@ -147,10 +150,15 @@ def test_graph_of_a_y_shaped_fracture():
 
 
 def test_box_dimension_of_a_line_and_a_plane():
+    # over one decade of box sizes (2 to 25 on a set 100 across) the count of a line is
+    # L / s + 1, not L / s: the extra box biases the slope by up to about s_max / L (0.25) at
+    # the large boxes, 0.06 over the fit; a plane's (L / s + 1)^2 by twice that
     line = np.column_stack([np.linspace(0, 100, 2001), np.zeros(2001)])
     D, _, _ = fracture.box_dimension(line, 2.0, 25.0)
-    assert abs(D - 1.0) < 0.05
+    assert abs(D - 1.0) < 0.1
     g = np.arange(0, 100, 0.5)
     plane = np.array([(x, y) for x in g for y in g])
     D, _, _ = fracture.box_dimension(plane, 2.0, 25.0)
-    assert abs(D - 2.0) < 0.1
+    assert abs(D - 2.0) < 0.2
+    # and a line against a plane: the two differ by 1 within those biases
+    assert 0.8 < D - fracture.box_dimension(line, 2.0, 25.0)[0] < 1.2

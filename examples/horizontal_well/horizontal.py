@@ -83,7 +83,9 @@ def run(out, seed, np_=1, steps=400, dt=0.5, progress=False):
     v = {"data": "hwell.data", "width": W, "height": H, "x0": X0, "x1": X1, "rw": RW, "hp": HP,
          "q": par["q"], "wstore": wellbore_area(), "lam": par["lam"], "km": par["km"],
          "aperture": vertical.APERTURE, "fstore": par["fstore"], "sxx": par["sxx"],
-         "syy": par["syy"], "pw0": par["syy"], "dt": dt, "steps": steps, "ystop": 0.7 * H, "seed": seed, "dump": 10}
+         "syy": par["syy"], "pw0": par["sxx"], "dt": dt, "steps": steps, "ystop": 0.7 * H,
+         "seed": seed, "dump": 10}
+    v.update({f"p{k + 1}": x for k, x in enumerate(PERFS)})
     for f in ("breaks.txt", "steps.txt"):
         if os.path.exists(os.path.join(out, f)):
             os.remove(os.path.join(out, f))
@@ -123,13 +125,13 @@ def cracks(br, st):
     return out
 
 
-def analyse(out, seed, wall, par):
+def analyse(out, seed, wall, par, stopped=None):
     br = fracture.read_breaks(os.path.join(out, "breaks.txt"))
     st = fracture.read_steps(os.path.join(out, "steps.txt"))
     st = st[st[:, 0] > 0]
     prefix = os.path.join(out, "frames", "pores")
     last = fracture.Frame(prefix, fracture.frames(prefix)[-1])
-    res = {"seed": seed, "wall_s": wall, "inputs": par, "steps": int(len(st)),
+    res = {"seed": seed, "wall_s": wall, "inputs": par, "steps": int(len(st)), "stopped": stopped,
            "time": float(st[-1, 0]), "broken": int(len(br))}
     res.update(hrun.log_times(os.path.join(out, "log.lammps")))
     res["s_per_broken_beam"] = wall / max(len(br), 1)
@@ -220,8 +222,17 @@ def main(argv=None):
     for seed in a.seeds:
         out = os.path.join(os.path.abspath(a.out), f"s{seed}")
         print(f"packing seed {seed}, {W:g} x {H:g} (upper half): {out}", flush=True)
-        wall, par = run(out, seed, a.np, a.steps, progress=a.progress)
-        res = analyse(out, seed, wall, par)
+        stopped = None
+        t0 = time.perf_counter()
+        try:
+            wall, par = run(out, seed, a.np, a.steps, progress=a.progress)
+        except RuntimeError as e:
+            # measured up to where it stopped, with the message in result.json
+            msg = [l for l in str(e).splitlines() if l.startswith("ERROR")]
+            stopped = msg[0] if msg else str(e)[-300:]
+            wall, par = time.perf_counter() - t0, inputs()
+            print(f"  stopped: {stopped}", flush=True)
+        res = analyse(out, seed, wall, par, stopped)
         pictures(out, res, a.movie)
         print(f"  {res['broken']} broken beams in {wall:.0f} s; cracks started in the order of "
               f"x = {res['order']}", flush=True)

@@ -299,7 +299,7 @@ FixHFRACFlow::FixHFRACFlow(LAMMPS *_lmp, int narg, char **arg) :
     iarg += 2;
   }
   for (auto &b : bnds)
-    if (!b.fixed) b.pressure = p_init;
+    if (!b.fixed && !b.has_p0) b.pressure = p_init;
 
   vector_flag = 1;
   size_vector = NVECTOR + 2 * bnds.size();
