@@ -162,3 +162,21 @@ def test_box_dimension_of_a_line_and_a_plane():
     assert abs(D - 2.0) < 0.2
     # and a line against a plane: the two differ by 1 within those biases
     assert 0.8 < D - fracture.box_dimension(line, 2.0, 25.0)[0] < 1.2
+
+
+def test_the_python_driver_runs_the_scene(tmp_path):
+    import subprocess
+    from hfrac.run import clean_env
+    out = tmp_path / "py"
+    p = subprocess.run([sys.executable, os.path.join(TOP, "examples", "vertical_well", "python_driver.py"),
+                        "--width", "40", "--seed", "2", "--out", str(out)],
+                       capture_output=True, text=True, env=clean_env(), timeout=600)
+    assert p.returncode == 0, p.stderr[-2000:]
+    res = json.load(open(out / "result.json"))
+    br = fracture.read_breaks(str(out / "breaks.txt"))
+    assert res["broken"] == len(br) > 0
+    # it stopped at the first step with a break beyond 0.35 x 40 = 14 from the well, and the
+    # run 0 at the end wrote that step's frame: the pattern is measured there
+    st = np.loadtxt(out / "steps.txt", ndmin=2)
+    assert st[-2, 7] <= 14.0 < st[-1, 7]
+    assert res["pattern"]["step"] == len(st) and res["pattern"]["broken"] == len(br)

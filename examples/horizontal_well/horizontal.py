@@ -203,11 +203,7 @@ def pictures(out, res, movie=False):
         fig.savefig(p, dpi=70)
         plt.close(fig)
         pngs.append(p)
-    if movie:
-        fracture.movie(pngs, os.path.join(out, "growth.mp4"))
-    last = fracture.Frame(prefix, steps[-1])
-    os.makedirs(os.path.join(out, "vtk"), exist_ok=True)
-    fracture.write_vtk(os.path.join(out, "vtk", f"step{last.step}"), last, xy, r, bonds)
+    fracture.export(out, pngs, fracture.Frame(prefix, steps[-1]), xy, r, bonds, movie)
 
 
 def main(argv=None):

@@ -206,10 +206,7 @@ def pictures(out, res, movie=False):
         fig.savefig(p, dpi=80)
         plt.close(fig)
         pngs.append(p)
-    if movie:
-        fracture.movie(pngs, os.path.join(out, "growth.mp4"))
-    os.makedirs(os.path.join(out, "vtk"), exist_ok=True)
-    fracture.write_vtk(os.path.join(out, "vtk", f"step{last.step}"), last, xy, r, bonds)
+    fracture.export(out, pngs, last, xy, r, bonds, movie)
 
 
 def summary(results):

@@ -289,3 +289,12 @@ def movie(pngs, path, fps=6):
                    check=True)
     os.remove(listing)
     return path
+
+
+def export(out, pngs, last, xy, r, bonds, make_movie=False):
+    """The end of a scene's pictures: OUT/growth.mp4 of the frames' pngs (with make_movie and
+    ffmpeg) and OUT/vtk/stepN_{discs,fractures}.vtu of the last frame."""
+    if make_movie:
+        movie(pngs, os.path.join(out, "growth.mp4"))
+    os.makedirs(os.path.join(out, "vtk"), exist_ok=True)
+    return write_vtk(os.path.join(out, "vtk", f"step{last.step}"), last, xy, r, bonds)

@@ -125,6 +125,7 @@ FixHFRACFlow::FixHFRACFlow(LAMMPS *_lmp, int narg, char **arg) :
   newton_krylov = 0;
   newton_cut = 0;
   newton_fixed = 0;
+  last_dump = -1;
   cavitation = false;
   p_cav = 0.0;
   cav_rounds = 0;
@@ -1994,10 +1995,13 @@ void FixHFRACFlow::post_force(int)
 
 void FixHFRACFlow::post_run()
 {
-  // the state a run ends in, when its last step was not one of the dump's: a run stopped early
-  // (fix halt) or one of at least N steps (not each of a loop of short runs)
-  if (dump_every && built && update->ntimestep % dump_every != 0 &&
-      (update->ntimestep < update->laststep || update->ntimestep - update->firststep >= dump_every))
+  // the state a run ends in, when it was not dumped: a run stopped early (fix halt), one of at
+  // least N steps (not each of a loop of short runs), or a run 0 (which asks for the present
+  // state: the Python driver of examples/vertical_well ends its loop of run 1 with one)
+  if (dump_every && built && update->ntimestep > 0 && update->ntimestep != last_dump &&
+      (update->ntimestep < update->laststep ||
+       update->ntimestep - update->firststep >= dump_every ||
+       update->laststep == update->firststep))
     write_dump();
   double setup = solver ? solver->setup_time : 0.0, solve = solver ? solver->solve_time : 0.0;
   if (comm->me == 0)
@@ -2077,6 +2081,7 @@ double FixHFRACFlow::compute_vector(int n)
 
 void FixHFRACFlow::write_dump()
 {
+  last_dump = update->ntimestep;
   if (comm->me != 0) return;
   auto name = fmt::format("{}.{}.pores", dump_prefix, update->ntimestep);
   FILE *fp = fopen(name.c_str(), "w");

@@ -49,6 +49,7 @@ class FixHFRACFlow : public Fix, public HFRAC_NS::RelaxListener {
   // keywords
   double lambda, porosity, kmatrix, bres, fstore, p_init, tol;
   int maxiter, method, resolve, reuse, forceflag, cellforce, verify, dump_every;
+  bigint last_dump;     // the step of the last dump
   int matrixflow;       // matrix no: no flow through intact rock, the system over the fractures'
                         // nodes only (the active ones: see partition)
   double couple_tol;    // coupling with fix hfrac/relax: pressure and aperture change (0: off)
