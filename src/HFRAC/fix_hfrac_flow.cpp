@@ -1122,6 +1122,11 @@ bool FixHFRACFlow::relaxed(int k)
   dp /= std::max(pscale, 1e-300);
   db /= std::max(bscale, 1e-300);
   const double couple_change = std::max(dp, db);
+  if (!std::isfinite(couple_change))
+    error->all(FLERR,
+               "Fix hfrac/flow: the coupling with the relaxation gave a non-finite change "
+               "at step {}",
+               update->ntimestep);
   if (couple_change <= couple_tol) {
     couple_done = true;
     return dp > 0.0;    // relax once more under the last pressures (unless they are unchanged)
