@@ -196,12 +196,13 @@ def pictures(out, res, movie=False):
     os.makedirs(os.path.join(out, "pngs"), exist_ok=True)
     vmax = max(res["pattern"]["max_aperture"], 1e-12)
     pngs = []
+    br = fracture.read_breaks(os.path.join(out, "breaks.txt"))
     for s in fsteps:
         fr = fracture.Frame(prefix, s)
         fig, ax = plt.subplots(figsize=(5, 5))
         lc = frame_axes(ax, fr, "aperture")
         lc.set_clim(0.0, vmax)
-        ax.set_title(f"t = {fr.time:.3g}, {int((fracture.read_breaks(os.path.join(out, 'breaks.txt'))[:, 0] <= s).sum())} broken beams")
+        ax.set_title(f"t = {fr.time:.3g}, {int((br[:, 0] <= s).sum())} broken beams")
         p = os.path.join(out, "pngs", f"frame_{s:06d}.png")
         fig.savefig(p, dpi=80)
         plt.close(fig)

@@ -55,9 +55,9 @@ def read_breaks(path):
 def read_steps(path):
     """Rows of a fix print file, one per step: the last row written at each time (fix print
     also writes at the setup of each run)."""
-    a = np.atleast_2d(np.loadtxt(path, comments="#"))
-    _, keep = np.unique(a[::-1, 0], return_index=True)
-    return a[::-1][np.sort(keep)][np.argsort(a[::-1][np.sort(keep)][:, 0])]
+    rev = np.atleast_2d(np.loadtxt(path, comments="#"))[::-1]
+    _, keep = np.unique(rev[:, 0], return_index=True)    # sorted by time
+    return rev[keep]
 
 
 class Frame:
@@ -90,8 +90,8 @@ def frames(prefix):
 
 def fracture_graph(frame, well=(0.0, 0.0)):
     """networkx Graph of the broken throats of a frame: nodes are pore indices (x, y, p) and
-    "well" for a rate boundary's node; edges carry aperture, length and the beam midpoint is
-    left to the caller. well: the (x, y) of the wellbore node."""
+    "well" for a rate boundary's node (at well, its pressure not in the dump: nan); edges carry
+    the aperture, the node-to-node length and the beam's atom IDs."""
     import networkx as nx
     P = frame.pores
     g = nx.Graph()
@@ -250,7 +250,6 @@ def write_vtk(path_stem, frame, xy, r, bonds):
     their radius, intact beams as lines) and STEM_fractures.vtu (pore nodes with their pressure,
     broken throats as lines with their aperture). Returns the two paths."""
     import meshio
-    ids = np.unique(bonds)
     ids = np.arange(len(xy))[r > 0]
     index = -np.ones(len(xy), dtype=int)
     index[ids] = np.arange(len(ids))
