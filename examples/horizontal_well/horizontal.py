@@ -43,12 +43,12 @@ K_M = 0.5
 T_REACH = 60.0
 
 
-def inputs():
+def inputs(K_m=K_M):
     E = vertical.E_LATTICE
     stress = ROCK["E0"] / E
     fstore = 1.0 / (ROCK["ct"] * stress)
     Kp = 4.0 * math.sqrt(2.0 / math.pi) * vertical.K_IC
-    P = (Kp / K_M) ** 4 / E ** 3                 # mu' Q of one perforation's crack
+    P = (Kp / K_m) ** 4 / E ** 3                 # mu' Q of one perforation's crack
     L = 2 * 0.7 * H                               # a KGD of half-length 0.7 H (its mirror image)
     Q1 = ((L / 0.6152) ** 6 * P / (E * T_REACH ** 4)) ** 0.25
     mu_p = P / Q1
@@ -63,14 +63,14 @@ def inputs():
             "horizontal_stress_Pa": 0.5 * S_V_PA,
             "K_Ic_Pa_sqrt_m": vertical.K_IC * stress * math.sqrt(Lstar)}
     return {"q": Q * fstore, "lam": LAMBDA, "km": km, "fstore": fstore, "mu_prime": mu_p,
-            "K_m_per_crack": K_M, "syy": syy, "sxx": 0.5 * syy, "physical": phys}
+            "K_m_per_crack": K_m, "syy": syy, "sxx": 0.5 * syy, "physical": phys}
 
 
 def wellbore_area():
     return (X1 - X0) * RW + len(PERFS) * 1.0 * (HP - RW)
 
 
-def run(out, seed, np_=1, steps=400, dt=0.5, progress=False):
+def run(out, seed, np_=1, steps=400, dt=0.5, progress=False, K_m=K_M):
     os.makedirs(os.path.join(out, "frames"), exist_ok=True)
     data = os.path.join(out, "hwell.data")
     if not os.path.exists(data):
@@ -79,7 +79,7 @@ def run(out, seed, np_=1, steps=400, dt=0.5, progress=False):
         net = packing.pack(W, H, seed=seed, holes=holes)
         write_data(data, net)
         packing.write_triangles(data + ".triangles", net)
-    par = inputs()
+    par = inputs(K_m)
     v = {"data": "hwell.data", "width": W, "height": H, "x0": X0, "x1": X1, "rw": RW, "hp": HP,
          "q": par["q"], "wstore": wellbore_area(), "lam": par["lam"], "km": par["km"],
          "aperture": vertical.APERTURE, "fstore": par["fstore"], "sxx": par["sxx"],
@@ -211,6 +211,7 @@ def main(argv=None):
     ap.add_argument("--seeds", nargs="+", type=int, default=[1])
     ap.add_argument("--steps", type=int, default=400)
     ap.add_argument("--np", type=int, default=1)
+    ap.add_argument("--Km", type=float, default=K_M, help=f"K_m of each crack (default {K_M})")
     ap.add_argument("--movie", action="store_true")
     ap.add_argument("--progress", action="store_true")
     ap.add_argument("--out", default=os.path.join(os.getcwd(), "horizontal_well"))
@@ -221,12 +222,12 @@ def main(argv=None):
         stopped = None
         t0 = time.perf_counter()
         try:
-            wall, par = run(out, seed, a.np, a.steps, progress=a.progress)
+            wall, par = run(out, seed, a.np, a.steps, progress=a.progress, K_m=a.Km)
         except RuntimeError as e:
             # measured up to where it stopped, with the message in result.json
             msg = [l for l in str(e).splitlines() if l.startswith("ERROR")]
             stopped = msg[0] if msg else str(e)[-300:]
-            wall, par = time.perf_counter() - t0, inputs()
+            wall, par = time.perf_counter() - t0, inputs(a.Km)
             print(f"  stopped: {stopped}", flush=True)
         res = analyse(out, seed, wall, par, stopped)
         pictures(out, res, a.movie)
