@@ -88,9 +88,10 @@ thermo 0
         stored = lmp.extract_fix("flow", 0, 1, 3)
         frac = lmp.extract_fix("flow", 0, 1, 4)
         nb = int(lmp.extract_fix("qs", 0, 1, 6))
+        ncouple = int(lmp.extract_fix("flow", 0, 1, 13))
         br = fracture.read_breaks(os.path.join(out, "breaks.txt")) if nb else np.zeros((0, 9))
         r = float(np.hypot(br[:, 4] - c, br[:, 5] - c).max()) if len(br) else 0.0
-        rows.append([t, pw, inj, stored, frac, nb, 0, r])
+        rows.append([t, pw, inj, stored, frac, nb, ncouple, r])
         print(f"step {step:4d}  time {t:7.2f}  wellbore pressure {pw:.4g}  broken beams {nb:4d}  "
               f"farthest break {r:5.1f}", flush=True)
         if r > rstop:

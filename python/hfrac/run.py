@@ -17,12 +17,16 @@ def clean_env():
             if k in KEEP or not k.startswith(("OMPI_", "PMIX_", "PRTE_", "OPAL_"))}
 
 
+def command(args, np_=1):
+    """The command line of lmp with these arguments, under mpirun when np_ > 1."""
+    cmd = ["lmp"] + list(args)
+    return ["mpirun", "-np", str(np_), "--oversubscribe"] + cmd if np_ > 1 else cmd
+
+
 def lmp(args, cwd, np_=1, timeout=None):
     """Run lmp with these arguments in cwd (under mpirun when np_ > 1); returns the finished
     process (stdout and stderr captured) and its wall time in seconds."""
-    cmd = ["lmp"] + list(args)
-    if np_ > 1:
-        cmd = ["mpirun", "-np", str(np_), "--oversubscribe"] + cmd
+    cmd = command(args, np_)
     t = time.perf_counter()
     p = subprocess.run(cmd, cwd=cwd, capture_output=True, text=True, env=clean_env(),
                        timeout=timeout)
@@ -71,11 +75,8 @@ def run_input(out, input_path, variables, np_=1, watch=None, every=2.0):
     args = ["-in", input_path, "-log", "log.lammps", "-screen", "none"]
     for k, v in variables.items():
         args += ["-var", k, str(v)]
-    cmd = ["lmp"] + args
-    if np_ > 1:
-        cmd = ["mpirun", "-np", str(np_), "--oversubscribe"] + cmd
     t = time.perf_counter()
-    proc = subprocess.Popen(cmd, cwd=out, env=clean_env(), stdout=subprocess.DEVNULL,
+    proc = subprocess.Popen(command(args, np_), cwd=out, env=clean_env(), stdout=subprocess.DEVNULL,
                             stderr=subprocess.PIPE, text=True)
     while watch is not None and proc.poll() is None:
         time.sleep(every)

@@ -1526,7 +1526,11 @@ void FixHFRACFlow::solve()
       rhs[th.a] += T[t] * bnds[FIXED - th.b].value;
   }
   // pins of the nodes held at the cavitation floor, PIN times the rest of their diagonal
-  const std::vector<double> diag_free = diag, rhs_free = rhs;
+  std::vector<double> diag_free, rhs_free;    // kept only with cavitation
+  if (cavitation) {
+    diag_free = diag;
+    rhs_free = rhs;
+  }
   auto pin_rows = [&]() {
     for (int n = 0; n < nnodes; n++) {
       diag[n] = diag_free[n] + pin[n] / dt;
