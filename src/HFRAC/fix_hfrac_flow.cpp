@@ -1549,14 +1549,27 @@ void FixHFRACFlow::solve()
     }
   // the residual of the coupled equations at the entry state (pressures p = p_used, the
   // geometry in equilibrium with them; beta drops out there), scaled: the merit of the
-  // coupling iteration (relaxed)
+  // coupling iteration (relaxed). With cavitation a node's part is the natural residual of its
+  // complementarity, min((p - P) D, -r) with D its diagonal without a pin and r its mass
+  // residual without the pin's supply (a void: -r dt >= 0 at p = P): it depends on the state
+  // only. With the pins of the last solve in it (before) a node held at the floor counted as
+  // about 1e8 D (p - P) whatever its imbalance, so the backtracking judged a state by the pins
+  // of the solve before it (examples/vertical_well, high case on packing seed 3, step 31:
+  // a node just above the floor, held by the solve before, made its state look 2 times better
+  // than the trials next to it)
   {
     std::vector<double> src0(nnodes), r0(nnodes);
     for (int n = 0; n < nnodes; n++)
       src0[n] = Q[n] - (vf[n] - vf_start[n]) / dt - lag_start[n] / dt;
-    exact_residual(T, src0, r0);
+    exact_residual(T, src0, r0, false);
     entry_merit = 0.0;
-    for (int n = 0; n < nnodes; n++) entry_merit += r0[n] * r0[n] / diag[n];
+    if (cavitation)
+      for (int n = 0; n < nnodes; n++) {
+        const double m = std::min((p[n] - p_cav) * diag_free[n], -r0[n]);
+        entry_merit += m * m / diag_free[n];
+      }
+    else
+      for (int n = 0; n < nnodes; n++) entry_merit += r0[n] * r0[n] / diag[n];
     entry_merit = std::sqrt(entry_merit);
   }
 
@@ -1776,12 +1789,12 @@ void FixHFRACFlow::gather_pressures(const std::vector<double> &y, const std::vec
    eps x (the largest conductance) x |p| to cancellation; here each flux is the product of a
    conductance and a difference of pressures, accurate to its own size. */
 void FixHFRACFlow::exact_residual(const std::vector<double> &T, const std::vector<double> &src,
-                                  std::vector<double> &r) const
+                                  std::vector<double> &r, bool with_pins) const
 {
   const double dt = update->dt;
   for (int n = 0; n < nnodes; n++)
     r[n] = (storage0[n] * (p_start[n] - p[n]) + beta[n] * (p_used[n] - p[n]) +
-            pin[n] * (p_cav - p[n])) /
+            (with_pins ? pin[n] * (p_cav - p[n]) : 0.0)) /
             dt +
         src[n];
   for (int t = 0; t < nthroats; t++) {

@@ -171,7 +171,7 @@ class FixHFRACFlow : public Fix, public HFRAC_NS::RelaxListener {
   bool predicted;    // the first step's Newton prediction of this run is done
   double coarse_correction(const std::vector<double> &T, const std::vector<double> &r);
   void exact_residual(const std::vector<double> &T, const std::vector<double> &src,
-                      std::vector<double> &r) const;
+                      std::vector<double> &r, bool with_pins = true) const;
   int refine_rounds, nretry;    // refinements in the last solve; solves retried in all
   bigint nrefine;               // refinement solves in all
   bigint nshort;                // solves left above tol after MAX_REFINE refinements
