@@ -1557,11 +1557,12 @@ void FixHFRACFlow::solve()
   // of the solve before it (examples/vertical_well, high case on packing seed 3, step 31:
   // a node just above the floor, held by the solve before, made its state look 2 times better
   // than the trials next to it)
+  // the sources of the exact residual: injection, fracture storage and the voids at the start
+  std::vector<double> src(nnodes);
+  for (int n = 0; n < nnodes; n++) src[n] = Q[n] - (vf[n] - vf_start[n]) / dt - lag_start[n] / dt;
   {
-    std::vector<double> src0(nnodes), r0(nnodes);
-    for (int n = 0; n < nnodes; n++)
-      src0[n] = Q[n] - (vf[n] - vf_start[n]) / dt - lag_start[n] / dt;
-    exact_residual(T, src0, r0, false);
+    std::vector<double> r0(nnodes);
+    exact_residual(T, src, r0, false);
     entry_merit = 0.0;
     if (cavitation)
       for (int n = 0; n < nnodes; n++) {
@@ -1653,8 +1654,6 @@ void FixHFRACFlow::solve()
 
     // Iterative refinement with exact residuals and fracture-cluster corrections (see refine):
     // high-contrast cracks joined to no boundary are otherwise off by up to tol x the contrast
-    std::vector<double> src(nnodes);
-    for (int n = 0; n < nnodes; n++) src[n] = Q[n] - (vf[n] - vf_start[n]) / dt - lag_start[n] / dt;
     double bnorm = 0.0;
     for (int n = 0; n < nnodes; n++) bnorm += rhs[n] * rhs[n] / diag[n];
     bnorm = std::sqrt(bnorm);
