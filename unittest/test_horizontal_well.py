@@ -1,6 +1,7 @@
 """The perforated horizontal wellbore (examples/horizontal_well) up to its breakdown: the cased
 slot holds the confinement, the wellbore starts at its start pressure and fills at the rate over
-its storage, and the first beams break at the perforations."""
+its storage, and the first beams break at the perforations at a pressure set by the stresses and
+the rock's strength."""
 import os
 import sys
 
@@ -46,7 +47,11 @@ def test_the_cased_slot_holds_and_breakdown_is_at_the_perforations(breakdown):
     dx = np.abs(first[:, 4][:, None] - np.array(horizontal.PERFS)[None, :]).min(axis=1)
     assert np.all(dx < 2.0)
     assert np.all(first[:, 5] > horizontal.RW)
-    # and only once the wellbore's pressure exceeds the horizontal stress it started at
+    # breakdown takes the rock's strength (the lattice's tensile strength T is 1.5e-3 to
+    # 2.2e-3, examples/uniaxial) on top of the horizontal stress the perforations open against:
+    # above sxx + 1e-3 (less than T for the concentration at a perforation's end), and below the
+    # wall of a round hole in its worst orientation, 3 syy - sxx + T (Hubbert and Willis;
+    # measured 3.1e-3 against 0.85e-3 + 1e-3 and 6.4e-3)
     st = fracture.read_steps(os.path.join(out, "steps.txt"))
-    step = int(br[:, 0].min())
-    assert st[st[:, 0] > 0][step - 1, 1] > par["sxx"]
+    pb = fracture.pressures(st[st[:, 0] > 0])["breakdown"]
+    assert par["sxx"] + 1e-3 < pb < 3 * par["syy"] - par["sxx"] + 2.2e-3

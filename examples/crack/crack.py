@@ -104,8 +104,7 @@ def run_lmp(wd, data, width, variables, np_=1):
         args += ["-var", k, str(v)]
     p, wall = hrun.lmp(args, wd, np_)
     if p.returncode != 0:
-        err = [ln for ln in (p.stdout + p.stderr).splitlines() if "ERROR" in ln]
-        raise RuntimeError(f"lmp failed in {wd}: {err[-1] if err else p.stderr[-500:]}")
+        raise RuntimeError(f"lmp failed in {wd}: {hrun.error_line(p.stdout + p.stderr)}")
     rows = {}
     for block in open(os.path.join(wd, "log.lammps")).read().split("   Step")[1:]:
         for ln in block.splitlines()[1:]:
@@ -275,6 +274,12 @@ def m_vertex(t, E, mu, Q0):
             0.545 * (mu * E * E / t) ** (1.0 / 3.0))
 
 
+def m_vertex_rate(L, t, E, muQ):
+    """The rate Q0 at which the M vertex reaches half-length L at time t, for the product
+    mu' Q0 (which K_m sets: E'^3 mu' Q0 = (K' / K_m)^4)."""
+    return ((L / 0.6152) ** 6 * muQ / (E * t ** 4)) ** 0.25
+
+
 def kgd(a0, width, seed, out, K_Ic, steps=40, K_m=None, lam=1e-8, force="cell", uniform=False,
         matrix_flow="no"):
     """A crack cut to half-length a0, guided along y = centre (only the beams that cross it can
@@ -297,7 +302,7 @@ def kgd(a0, width, seed, out, K_Ic, steps=40, K_m=None, lam=1e-8, force="cell", 
         q = 2.0 * math.sqrt(math.pi) * K_Ic * lmax ** 1.5 / E_LATTICE / (steps * dt)
     else:
         P = (Kp / K_m) ** 4 / E_LATTICE ** 3    # mu' Q0
-        q = ((lmax / 0.6152) ** 6 * P / (E_LATTICE * (steps * dt) ** 4)) ** 0.25
+        q = m_vertex_rate(lmax, steps * dt, E_LATTICE, P)
         km = lam * P / q / 12.0
     mu = 12.0 * km / lam
     bc = path_coeff(seed, uniform)

@@ -9,7 +9,6 @@ Writes OUT/sSEED/ (the run's files, result.json, stages.png, history.png, pngs/,
 with ffmpeg, vtk/) and prints per perforation when its crack started and how far it grew.
 """
 import argparse
-import json
 import math
 import os
 import sys
@@ -40,7 +39,7 @@ PERFS = [25.0, 35.0, 45.0, 55.0, 65.0, 75.0]
 # the rate for K_m = 0.5 (per wing: each perforation's crack is one wing of a KGD, fed by a sixth
 # of the rate) with the M vertex of one such crack reaching 0.7 H at T_REACH
 K_M = 0.5
-T_REACH = 60.0
+T_REACH = 15.0 * math.sqrt(2.0)    # 21.2 (written before as a half-length of 1.4 H at t = 60)
 
 
 def inputs(K_m=K_M):
@@ -49,8 +48,8 @@ def inputs(K_m=K_M):
     fstore = 1.0 / (ROCK["ct"] * stress)
     Kp = 4.0 * math.sqrt(2.0 / math.pi) * vertical.K_IC
     P = (Kp / K_m) ** 4 / E ** 3                 # mu' Q of one perforation's crack
-    L = 2 * 0.7 * H                               # a KGD of half-length 0.7 H (its mirror image)
-    Q1 = ((L / 0.6152) ** 6 * P / (E * T_REACH ** 4)) ** 0.25
+    L = 0.7 * H                                   # a KGD's half-length: the crack above the axis
+    Q1 = vertical.crack.m_vertex_rate(L, T_REACH, E, P)
     mu_p = P / Q1
     km = mu_p * LAMBDA / (12.0 * fstore)
     Q = len(PERFS) * Q1 / 2.0                     # the half model takes half of the stage's rate
@@ -136,15 +135,15 @@ def analyse(out, seed, wall, par, stopped=None):
     res.update(hrun.log_times(os.path.join(out, "log.lammps")))
     res["s_per_broken_beam"] = wall / max(len(br), 1)
     res["pattern"] = fracture.pattern(last, br, (0.5 * (X0 + X1), 0.0))
-    res["pressures"] = fracture.pressures(st, br)
-    eff = fracture.efficiency(st, store=wellbore_area())
+    res["pressures"] = fracture.pressures(st)
+    eff = fracture.efficiency(st, store=wellbore_area(), p0=par["sxx"])    # it starts at sxx
     res["efficiency"] = eff["efficiency"][-1]
     res["cracks"] = cracks(br, st)
     res["order"] = [c["x"] for c in sorted((c for c in res["cracks"] if c["started"] is not None),
                                            key=lambda c: c["started"])]
     res["wellbore_pressure"] = {"time": st[:, 0].tolist(), "p": st[:, 1].tolist(),
                                 "broken": st[:, 5].astype(int).tolist()}
-    json.dump(res, open(os.path.join(out, "result.json"), "w"), indent=1)
+    vertical.write_json(os.path.join(out, "result.json"), res)
     return res
 
 
@@ -225,10 +224,12 @@ def main(argv=None):
             wall, par = run(out, seed, a.np, a.steps, progress=a.progress, K_m=a.Km)
         except RuntimeError as e:
             # measured up to where it stopped, with the message in result.json
-            msg = [l for l in str(e).splitlines() if l.startswith("ERROR")]
-            stopped = msg[0] if msg else str(e)[-300:]
+            stopped = hrun.error_line(str(e))
             wall, par = time.perf_counter() - t0, inputs(a.Km)
             print(f"  stopped: {stopped}", flush=True)
+            if not (os.path.exists(os.path.join(out, "steps.txt")) and
+                    fracture.frames(os.path.join(out, "frames", "pores"))):
+                continue    # stopped before its first step or frame: nothing to measure
         res = analyse(out, seed, wall, par, stopped)
         pictures(out, res, a.movie)
         print(f"  {res['broken']} broken beams in {wall:.0f} s; cracks started in the order of "

@@ -14,6 +14,7 @@ import json
 import math
 import os
 import sys
+import time
 
 import numpy as np
 
@@ -21,7 +22,7 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, HERE)
 import vertical  # noqa: E402
 
-from hfrac import fracture, packing  # noqa: E402
+from hfrac import fracture, packing, run as hrun  # noqa: E402
 from hfrac.network import write_data  # noqa: E402
 
 
@@ -46,20 +47,9 @@ def main(argv=None):
     lmp = lammps(cmdargs=["-log", os.path.join(out, "log.lammps"), "-screen", "none"])
     pot = os.path.join(os.environ.get("LAMMPS_POTENTIALS", os.path.join(HERE, "..", "..", "potentials")),
                        "huang2013.hfrac")
-    bond_coeff = open(pot).read().split("bond_coeff", 1)[1].split("\n")[0].replace("${seed}", str(a.seed))
-    lmp.commands_string(f"""
-dimension 2
-units lj
-atom_style bpm/sphere
-boundary f f p
-newton on on
-comm_modify vel yes cutoff 4.5
-special_bonds lj 0 1 1 coul 1 1 1
-bond_style hfrac/beam
-pair_style hfrac/contact
-read_data {data}
-pair_coeff * * 1.0
-bond_coeff {bond_coeff}
+    with open(pot) as f:
+        bond_coeff = f.read().split("bond_coeff", 1)[1].split("\n")[0].replace("${seed}", str(a.seed))
+    lmp.commands_string(hrun.header(data, cutoff=4.5, bond_coeff="bond_coeff" + bond_coeff) + f"""
 timestep 0.5
 variable d1 atom sqrt((x-{c + 0.4 * w})^2+(y-{c})^2)
 variable d2 atom sqrt((x-{c - 0.4 * w})^2+(y-{c})^2)
@@ -78,6 +68,7 @@ fix qs mobile hfrac/relax tol 1e-8 maxiter 50 symmetry roller y log {out}/breaks
 thermo 0
 """)
     rows = []
+    t0 = time.perf_counter()
     lmp.command("run 1")
     for step in range(1, a.steps + 1):
         if step > 1:
@@ -98,13 +89,17 @@ thermo 0
             break
     lmp.command("run 0 post yes")    # fix hfrac/flow writes its last frame, the fixes their summaries
     lmp.close()
+    wall = time.perf_counter() - t0
     np.savetxt(os.path.join(out, "steps.txt"), np.array(rows))
-    res = vertical.analyse(out, "high", w, a.seed, 0.0, par)
+    res = vertical.analyse(out, "high", w, a.seed, wall, par)
+    # the fixes report each of the one-step runs: the times and coupling solves of all of them
+    res.update(hrun.log_times(os.path.join(out, "log.lammps"), total=True))
     p = res["pattern"]
     print(f"{res['broken']} broken beams, radius {p['radius']:.1f}, {p['tips']} tips, "
           f"{p['branch_points']} branch points, breakdown pressure {res['pressures']['breakdown']:.3g}, "
           f"fluid efficiency {res['efficiency']['final']:.2f}; {os.path.join(out, 'result.json')}")
-    json.dump(res, open(os.path.join(out, "result.json"), "w"), indent=1)
+    with open(os.path.join(out, "result.json"), "w") as f:    # with the totals
+        json.dump(res, f, indent=1)
 
 
 if __name__ == "__main__":

@@ -9,12 +9,13 @@ and draws it.
 Cases (README.md): high (the high rate and the high viscosity, Figs. 6a and 7a), half (half
 the rate, Fig. 6b), lowvisc (the high rate with 100 times lower viscosity: lambda 100 times
 larger, Fig. 7b). Writes OUT/CASE_sSEED/ (the run's files, result.json, pattern.png,
-history.png, frames/*.png, growth.mp4 with ffmpeg, vtk/*.vtu) and OUT/summary.json, summary.md.
+history.png, pngs/frame_*.png, growth.mp4 with ffmpeg, vtk/*.vtu) and OUT/summary.json, summary.md.
 """
 import argparse
 import json
 import math
 import os
+import sys
 import time
 
 import numpy as np
@@ -25,11 +26,13 @@ from hfrac.units import Scales
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 INPUT = os.path.join(HERE, "in.vertical")
+sys.path.insert(0, os.path.join(HERE, "..", "crack"))
+import crack  # noqa: E402
 
 # the lattice (potentials/huang2013.hfrac): plane Young's modulus and the toughness measured by
 # examples/crack (case toughness)
-E_LATTICE = 1.279
-K_IC = 4.5e-3
+E_LATTICE = crack.E_LATTICE
+K_IC = crack.K_IC_GUIDED
 # the rock and fluid of the paper's section 4.1: E0 = 30 GPa, c_T = 1e-9 1/Pa, k0 = 1e-19 m^2,
 # mu = 1e-2 Pa s, lambda = 1e-8
 ROCK = {"E0": 30e9, "ct": 1e-9, "k0": 1e-19, "mu": 1e-2}
@@ -53,7 +56,7 @@ def inputs(width, case, K_m_high=K_M_HIGH):
     # the high-rate case: E'^3 mu' Q = (K' / K_m)^4, and the M vertex L(T) = 0.35 x 100
     P = (Kp / K_m_high) ** 4 / E_LATTICE ** 3
     L = 0.35 * 100.0
-    Q = ((L / 0.6152) ** 6 * P / (E_LATTICE * T_REACH ** 4)) ** 0.25    # volume rate
+    Q = crack.m_vertex_rate(L, T_REACH, E_LATTICE, P)    # volume rate
     mu_p = P / Q
     km = mu_p * LAMBDA / (12.0 * fstore)
     lam = LAMBDA
@@ -110,7 +113,8 @@ def progress_lines(steps_path, seen, stop, what):
     time]."""
     if not os.path.exists(steps_path):
         return
-    rows = [l.split() for l in open(steps_path) if l.strip() and not l.startswith("#")]
+    with open(steps_path) as f:
+        rows = [l.split() for l in f if l.strip() and not l.startswith("#")]
     for r in rows[seen[0]:]:
         if len(r) >= 8 and float(r[0]) > 0:
             print(f"  {time.perf_counter() - seen[1]:6.0f} s  time {float(r[0]):7.2f}  wellbore "
@@ -119,8 +123,13 @@ def progress_lines(steps_path, seen, stop, what):
     seen[0] = len(rows)
 
 
+def write_json(path, obj):
+    with open(path, "w") as f:
+        json.dump(obj, f, indent=1)
+
+
 def analyse(out, case, width, seed, wall, par, np_=1):
-    """Measures of a finished run (result.json) and its pictures."""
+    """Measures of a finished run, written to result.json."""
     c = (0.5 * width, 0.5 * width)
     br = fracture.read_breaks(os.path.join(out, "breaks.txt"))
     st = fracture.read_steps(os.path.join(out, "steps.txt"))
@@ -135,20 +144,20 @@ def analyse(out, case, width, seed, wall, par, np_=1):
     res["s_per_broken_beam"] = wall / max(len(br), 1)
     res["pattern"] = fracture.pattern(last, br, c)
     res["history"] = [fracture.pattern(fracture.Frame(prefix, s), br, c) for s in fsteps]
-    res["pressures"] = fracture.pressures(st, br)
+    res["pressures"] = fracture.pressures(st)
     eff = fracture.efficiency(st, store=math.pi * RW * RW)
     res["efficiency"] = {"final": eff["efficiency"][-1], "fracture": eff["fracture"][-1],
                          "leaked": eff["leaked"][-1], "wellbore": eff["wellbore"][-1],
                          "injected": eff["injected"][-1]}
     res["wellbore_pressure"] = {"time": st[:, 0].tolist(), "p": st[:, 1].tolist(),
                                 "broken": st[:, 5].astype(int).tolist()}
-    json.dump(res, open(os.path.join(out, "result.json"), "w"), indent=1)
+    write_json(os.path.join(out, "result.json"), res)
     return res
 
 
 def pictures(out, res, movie=False):
     """pattern.png (fractures by aperture and by pressure at the last frame), history.png
-    (wellbore pressure and broken beams against time, fluid stored and leaked), one png per
+    (wellbore pressure and broken beams against time), one png per
     frame and an mp4 of them, and VTK files of the last frame."""
     import matplotlib
     matplotlib.use("Agg")
@@ -280,7 +289,8 @@ def main(argv=None):
         for d in sorted(os.listdir(a.out)):
             f = os.path.join(a.out, d, "result.json")
             if os.path.exists(f):
-                results.append(json.load(open(f)))
+                with open(f) as fj:
+                    results.append(json.load(fj))
     for case in ([] if a.summary else a.cases):
         for seed in a.seeds:
             out = os.path.join(os.path.abspath(a.out), f"{case}_s{seed}")
@@ -290,10 +300,9 @@ def main(argv=None):
                                      a.matrix, K_m_high=a.Km)
             except RuntimeError as e:
                 # a run that stops with an error is reported, with its message, and the others go on
-                msg = [l for l in str(e).splitlines() if l.startswith("ERROR")]
                 res = {"case": case, "seed": seed, "width": a.width,
-                       "failed": msg[0] if msg else str(e)[-300:]}
-                json.dump(res, open(os.path.join(out, "result.json"), "w"), indent=1)
+                       "failed": hrun.error_line(str(e))}
+                write_json(os.path.join(out, "result.json"), res)
                 print(f"  stopped: {res['failed']}", flush=True)
                 results.append(res)
                 continue
@@ -307,8 +316,9 @@ def main(argv=None):
             results.append(res)
     summ = summary(results)
     os.makedirs(a.out, exist_ok=True)
-    json.dump(summ, open(os.path.join(a.out, "summary.json"), "w"), indent=1)
-    open(os.path.join(a.out, "summary.md"), "w").write(markdown(summ))
+    write_json(os.path.join(a.out, "summary.json"), summ)
+    with open(os.path.join(a.out, "summary.md"), "w") as f:
+        f.write(markdown(summ))
     print(markdown(summ))
 
 

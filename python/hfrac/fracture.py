@@ -29,7 +29,8 @@ import numpy as np
 def read_data(path):
     """A LAMMPS data file of discs (atom_style bpm/sphere): positions xy[tag] (tags index rows,
     row 0 unused), radii r[tag] and the bonds (tag1, tag2) as arrays."""
-    text = open(path).read()
+    with open(path) as f:
+        text = f.read()
     atoms = text.split("Atoms")[1].split("Bonds")[0] if "Bonds" in text else text.split("Atoms")[1]
     rows = np.array([[float(v) for v in line.split()[:7]] for line in atoms.splitlines()[1:]
                      if line.strip() and not line.lstrip().startswith("#")])
@@ -61,8 +62,8 @@ def read_steps(path):
 
 
 class Frame:
-    """One dump of fix hfrac/flow: pores (x, y, p, area; rate boundaries' nodes follow the
-    pores with their pressure) and throats (tag1, tag2, node1, node2, broken, aperture,
+    """One dump of fix hfrac/flow: pores (x, y, p, area; the pores only: a throat's node past
+    the last pore is a rate boundary's) and throats (tag1, tag2, node1, node2, broken, aperture,
     conductance)."""
 
     def __init__(self, prefix, step):
@@ -82,6 +83,8 @@ def frames(prefix):
     """The steps of the dumps written under this prefix, in order."""
     d, base = os.path.split(prefix)
     steps = []
+    if not os.path.isdir(d or "."):
+        return steps
     for f in os.listdir(d or "."):
         if f.startswith(base + ".") and f.endswith(".throats"):
             steps.append(int(f[len(base) + 1:-len(".throats")]))
@@ -210,7 +213,7 @@ def efficiency(steps, store=0.0, p0=0.0):
             "efficiency": eff.tolist()}
 
 
-def pressures(steps, breaks):
+def pressures(steps):
     """Breakdown pressure (the wellbore pressure at the step before the first broken beam's
     step ends, the peak of the loading) and propagation pressure (the median over the second
     half of the steps that broke beams)."""
@@ -225,7 +228,7 @@ def pressures(steps, breaks):
             "max": float(pw.max())}
 
 
-def draw(frame, xy, ax, colour="aperture", vmax=None, cmap="viridis", lw=1.6):
+def draw(frame, xy, ax, colour="aperture", cmap="viridis", lw=1.6):
     """Draw the broken throats of a frame on a matplotlib axis, coloured by aperture or by the
     mean pressure of their two nodes; returns the LineCollection (for a colour bar)."""
     from matplotlib.collections import LineCollection
@@ -239,8 +242,6 @@ def draw(frame, xy, ax, colour="aperture", vmax=None, cmap="viridis", lw=1.6):
     else:
         val = 0.5 * (P[a, 2] + P[b, 2])
     lc = LineCollection(segs, array=val, cmap=cmap, linewidths=lw)
-    if vmax is not None:
-        lc.set_clim(0.0, vmax)
     ax.add_collection(lc)
     return lc
 

@@ -87,25 +87,37 @@ def run_input(out, input_path, variables, np_=1, watch=None, every=2.0):
         watch()
     if proc.returncode != 0:
         path = os.path.join(out, "log.lammps")
-        log = open(path).read()[-1500:] if os.path.exists(path) else ""
+        log = ""
+        if os.path.exists(path):
+            with open(path) as f:
+                log = f.read()[-1500:]
         raise RuntimeError(f"lmp failed in {out}:\n{log}\n{err[-800:]}")
     return wall
 
 
-def log_times(path):
+def error_line(text):
+    """LAMMPS's ERROR line in a run's output (or the end of the text when there is none)."""
+    lines = [l for l in text.splitlines() if l.startswith("ERROR")]
+    return lines[0] if lines else text[-300:]
+
+
+def log_times(path, total=False):
     """Wall times of a run from its log.lammps: the loop, fix hfrac/relax's relaxation (force
     evaluations, assemblies, linear solves) and fix hfrac/flow's (assembly, AMG setup, Krylov,
-    gather and volumes), and the coupling solves."""
-    text = open(path).read()
+    gather and volumes), and the coupling solves: of the last run command, or with total of
+    all of them (a script that runs one step at a time: the fixes report each run)."""
+    with open(path) as f:
+        text = f.read()
+    runs = (lambda m: m) if total else (lambda m: m[-1:])
     out = {}
-    m = re.findall(r"Loop time of ([0-9.eE+-]+)", text)
-    out["loop_s"] = float(m[-1]) if m else float("nan")
-    m = re.findall(r"force evaluations ([0-9.]+) s, \d+ assemblies ([0-9.]+) s, linear solves "
-                   r"([0-9.]+) s", text)
-    out["relax_s"] = float(sum(map(float, m[-1]))) if m else float("nan")
-    m = re.findall(r"assembly ([0-9.]+) s, AMG setup ([0-9.]+) s, Krylov solve ([0-9.]+) s, "
-                   r"gather and volumes ([0-9.]+) s", text)
-    out["flow_s"] = float(sum(map(float, m[-1]))) if m else float("nan")
-    m = re.findall(r"in this run (\d+) coupling solves", text)
-    out["coupling_solves"] = int(m[-1]) if m else 0
+    m = runs(re.findall(r"Loop time of ([0-9.eE+-]+)", text))
+    out["loop_s"] = sum(map(float, m)) if m else float("nan")
+    m = runs(re.findall(r"force evaluations ([0-9.]+) s, \d+ assemblies ([0-9.]+) s, linear "
+                        r"solves ([0-9.]+) s", text))
+    out["relax_s"] = sum(float(x) for r in m for x in r) if m else float("nan")
+    m = runs(re.findall(r"assembly ([0-9.]+) s, AMG setup ([0-9.]+) s, Krylov solve ([0-9.]+) s, "
+                        r"gather and volumes ([0-9.]+) s", text))
+    out["flow_s"] = sum(float(x) for r in m for x in r) if m else float("nan")
+    m = runs(re.findall(r"in this run (\d+) coupling solves", text))
+    out["coupling_solves"] = sum(map(int, m))
     return out
