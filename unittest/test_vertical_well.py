@@ -3,6 +3,7 @@ cavitation floor and wellbore storage, and the pattern measures of hfrac.fractur
 import json
 import math
 import os
+import re
 import sys
 
 import numpy as np
@@ -179,3 +180,24 @@ def test_the_python_driver_runs_the_scene(tmp_path):
     st = np.loadtxt(out / "steps.txt", ndmin=2)
     assert st[-2, 7] <= 14.0 < st[-1, 7]
     assert res["pattern"]["step"] == len(st) and res["pattern"]["broken"] == len(br)
+
+
+def test_the_coupling_converges_where_a_void_fills_next_to_a_free_node(tmp_path):
+    """The high case on the 100 x 100 packing seed 3 stopped at step 31 with the coupling error:
+    a Newton step blind to the cavitation floor took a node next to a filling void below it and
+    the next solve freed it again (doc: Coupling). With the floor in the step it runs on; to
+    step 34 here (about 30 s)."""
+    out = os.path.join(str(tmp_path), "s3")
+    vertical.run_case(out, "high", 100.0, 3, steps=34)
+    st = fracture.read_steps(os.path.join(out, "steps.txt"))
+    assert st[-1, 0] == pytest.approx(34 * 0.5)
+    assert st[-1, 5] > 38    # the fracture grows on (38 broken beams at steps 29-31)
+    # every sequence converged within couple maxiter (else the run stops), the floor held and
+    # the fluid balances with the voids
+    inj, stored, frac = st[:, 2], st[:, 3], st[:, 4]
+    assert np.max(np.abs(inj - stored - frac)) <= 1e-9 * inj.max()
+    lo, hi = pores_min_max(out)
+    assert lo > -1e-6 * hi
+    with open(os.path.join(out, "log.lammps")) as f:
+        cand = re.findall(r"(\d+) candidates of the floor in Newton steps", f.read())
+    assert int(cand[-1]) > 0    # the step with the floor was taken

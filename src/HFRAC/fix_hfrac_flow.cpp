@@ -125,6 +125,7 @@ FixHFRACFlow::FixHFRACFlow(LAMMPS *_lmp, int narg, char **arg) :
   newton_krylov = 0;
   newton_cut = 0;
   newton_fixed = 0;
+  newton_floor = 0;
   last_dump = -1;
   cavitation = false;
   p_cav = 0.0;
@@ -1192,6 +1193,7 @@ static constexpr int NEWTON_KRYLOV = 30;
 static constexpr double NEWTON_RTOL = 1e-3;
 static constexpr double NEWTON_REACH = 4.0;
 static constexpr double NEWTON_SCALE = 0.25;
+static constexpr int NEWTON_FLOOR = 10;    // most candidates of the floor in a Newton step
 
 void FixHFRACFlow::newton_step(const std::vector<double> &x)
 {
@@ -1255,79 +1257,183 @@ void FixHFRACFlow::newton_step(const std::vector<double> &x)
     for (int n = 0; n < nnodes; n++) out[n] += v[n];
   };
 
-  // GMRES on (I - G') d = f, f = G(x) - x, from d = 0
   const int n = nnodes, m = NEWTON_KRYLOV;
-  std::vector<double> f(n);
-  for (int q = 0; q < n; q++) f[q] = p[q] - x[q];
   auto dot = [&](const std::vector<double> &a, const std::vector<double> &b) {
     double s = 0.0;
     for (int q = 0; q < n; q++) s += a[q] * b[q];
     return s;
   };
-  const double beta0 = std::sqrt(dot(f, f));
-  if (!(beta0 > 0.0)) return;
-  std::vector<std::vector<double>> V(1, f);
-  for (double &e : V[0]) e /= beta0;
-  Eigen::MatrixXd H = Eigen::MatrixXd::Zero(m + 1, m);
-  std::vector<double> w;
-  int k = 0;
-  double res = beta0;
-  Eigen::VectorXd y;
-  for (; k < m && res > NEWTON_RTOL * beta0; k++) {
-    op(V[k], w);
-    if (!ok) return;
-    for (int j = 0; j <= k; j++) {    // modified Gram-Schmidt
-      H(j, k) = dot(w, V[j]);
-      for (int q = 0; q < n; q++) w[q] -= H(j, k) * V[j][q];
+  // GMRES on (I - G') d = rhs from d = 0; false without an answer
+  auto gmres = [&](const std::vector<double> &rhs, std::vector<double> &d) {
+    d.assign(n, 0.0);
+    const double beta0 = std::sqrt(dot(rhs, rhs));
+    if (!(beta0 > 0.0)) return false;
+    std::vector<std::vector<double>> V(1, rhs);
+    for (double &e : V[0]) e /= beta0;
+    Eigen::MatrixXd H = Eigen::MatrixXd::Zero(m + 1, m);
+    std::vector<double> w;
+    int k = 0;
+    double res = beta0;
+    Eigen::VectorXd y;
+    for (; k < m && res > NEWTON_RTOL * beta0; k++) {
+      op(V[k], w);
+      if (!ok) return false;
+      for (int j = 0; j <= k; j++) {    // modified Gram-Schmidt
+        H(j, k) = dot(w, V[j]);
+        for (int q = 0; q < n; q++) w[q] -= H(j, k) * V[j][q];
+      }
+      H(k + 1, k) = std::sqrt(dot(w, w));
+      // the least-squares residual of the Hessenberg system
+      Eigen::VectorXd g = Eigen::VectorXd::Zero(k + 2);
+      g[0] = beta0;
+      y = H.topLeftCorner(k + 2, k + 1).colPivHouseholderQr().solve(g);
+      res = (g - H.topLeftCorner(k + 2, k + 1) * y).norm();
+      if (!(H(k + 1, k) > 1e-14 * beta0)) {
+        k++;
+        break;
+      }
+      for (double &e : w) e /= H(k + 1, k);
+      V.push_back(w);
     }
-    H(k + 1, k) = std::sqrt(dot(w, w));
-    // the least-squares residual of the Hessenberg system
-    Eigen::VectorXd g = Eigen::VectorXd::Zero(k + 2);
-    g[0] = beta0;
-    y = H.topLeftCorner(k + 2, k + 1).colPivHouseholderQr().solve(g);
-    res = (g - H.topLeftCorner(k + 2, k + 1) * y).norm();
-    if (!(H(k + 1, k) > 1e-14 * beta0)) {
-      k++;
-      break;
-    }
-    for (double &e : w) e /= H(k + 1, k);
-    V.push_back(w);
-  }
-  if (k == 0 || !y.allFinite()) return;
-  std::vector<double> d(n, 0.0);
-  for (int j = 0; j < k; j++)
-    for (int q = 0; q < n; q++) d[q] += y[j] * V[j][q];
+    newton_krylov += k;
+    if (k == 0 || !y.allFinite()) return false;
+    for (int j = 0; j < k; j++)
+      for (int q = 0; q < n; q++) d[q] += y[j] * V[j][q];
+    return true;
+  };
+  std::vector<double> f(n), d;
+  for (int q = 0; q < n; q++) f[q] = p[q] - x[q];
+  if (!gmres(f, d)) return;
   // a trust region: the step changes no pressure by more than NEWTON_REACH times the fixed
   // point's largest change or NEWTON_SCALE of the largest pressure. A disc held by one beam
   // is nearly a mechanism; its response makes the linearised step huge, and the relaxation
   // under it failed (the vertical well of examples/vertical_well at step 17: external load
-  // 46 f_ref on the disc)
-  double dmax = 0.0, fmax = 0.0, pmax = 0.0;
-  for (int q = 0; q < n; q++) {
-    dmax = std::max(dmax, std::fabs(d[q]));
-    fmax = std::max(fmax, std::fabs(f[q]));
-    pmax = std::max(pmax, std::fabs(x[q]));
-  }
-  const double reach = std::max(NEWTON_REACH * fmax, NEWTON_SCALE * pmax);
-  const double cut = dmax > reach ? reach / dmax : 1.0;
-  if (cut < 1.0) newton_cut++;
-  for (int q = 0; q < n; q++) p[q] = x[q] + cut * d[q];
-  floor_pressures();
-  // Where the map's derivative exceeds 1 (a throat that opens under its own pressure draws
-  // fluid faster than its volume grows), the Newton step heads for a solution below the
-  // cavitation floor; when the floor takes away more than half of it, the plain fixed-point
-  // step (p = G(x)) is taken instead (examples/vertical_well, lowvisc at step 17: the
-  // projection on the floor and the solve alternated)
+  // 46 f_ref on the disc). Returns the step's fraction kept and its largest change.
+  auto trust = [&](const std::vector<double> &dd, double &dmax) {
+    double fmax = 0.0, pmax = 0.0;
+    dmax = 0.0;
+    for (int q = 0; q < n; q++) {
+      dmax = std::max(dmax, std::fabs(dd[q]));
+      fmax = std::max(fmax, std::fabs(f[q]));
+      pmax = std::max(pmax, std::fabs(x[q]));
+    }
+    const double reach = std::max(NEWTON_REACH * fmax, NEWTON_SCALE * pmax);
+    return dmax > reach ? reach / dmax : 1.0;
+  };
   if (cavitation) {
+    // Where the map's derivative exceeds 1 (a throat that opens under its own pressure draws
+    // fluid faster than its volume grows), the Newton step heads for a solution below the
+    // cavitation floor; when the floor takes away more than half of it, the plain fixed-point
+    // step (p = G(x)) is taken instead (examples/vertical_well, lowvisc at step 17: the
+    // projection on the floor and the solve alternated). Decided on the step as solved, blind
+    // to the floor: decided on the step of the complementarity problem below, lowvisc on
+    // packing seeds 1 and 2 stopped with the coupling error at steps 17 and 18.
+    double dmax0;
+    const double cut0 = trust(d, dmax0);
     double kept = 0.0;
-    for (int q = 0; q < n; q++) kept = std::max(kept, std::fabs(p[q] - x[q]));
-    if (kept < 0.5 * cut * dmax) {
+    for (int q = 0; q < n; q++)
+      kept = std::max(kept, std::fabs(std::max(x[q] + cut0 * d[q], p_cav) - x[q]));
+    if (kept < 0.5 * cut0 * dmax0) {
       for (int q = 0; q < n; q++) p[q] = x[q] + f[q];
       floor_pressures();
       newton_fixed++;
+      return;
     }
+    // The floor in the step: a step blind to it took a free node next to a filling void far
+    // below it; projected on the floor, the next solve freed the node again and the coupling
+    // cycled (examples/vertical_well, high case on packing seed 3, step 31). Here the step
+    // solves the linearised problem with its complementarity: a fluid supply s_c (the void's)
+    // at a candidate node c changes the solve by A^-1 e_c s_c and the step by s_c col_c,
+    // col_c = (I - G')^-1 A^-1 e_c (one GMRES each), so d = d0 + sum_c s_c col_c with, per
+    // candidate, x_c + d_c >= P, s_c >= 0 and s_c (x_c + d_c - P) = 0: a linear
+    // complementarity problem in the candidates, R s = P - (x + d0) on the held ones, solved by
+    // trying their subsets. The solution taken: no free candidate below the floor (holding all
+    // of them always is one), then the least negative supply (none where the problem has a
+    // solution; the linearised flow and mechanics need not be monotone: there, a supply lowered
+    // the node's own pressure, R(c, c) < 0), then the fewest held. The candidates are the free
+    // nodes that a step takes below the floor, added until none is (at most NEWTON_FLOOR;
+    // nodes the last solve pinned stay at the floor: each solve frees a node whose void fills).
+    const std::vector<double> d0 = d;
+    std::vector<int> cand;
+    std::vector<std::vector<double>> col;
+    std::vector<char> held;    // per candidate: held at the floor by the solution taken
+    double pscale = std::fabs(p_cav);
+    for (int q = 0; q < n; q++) pscale = std::max(pscale, std::fabs(x[q]));
+    const double eps = 1e-10 * pscale;
+    while (true) {
+      std::vector<int> below;
+      for (int q = 0; q < n; q++)
+        if (pin[q] == 0.0 && (matrixflow || row_of_node[q] >= 0) && x[q] + d[q] < p_cav - eps &&
+            std::find(cand.begin(), cand.end(), q) == cand.end())
+          below.push_back(q);
+      if (below.empty() || (int) (cand.size() + below.size()) > NEWTON_FLOOR) break;
+      for (int q : below) {
+        std::vector<double> e(n, 0.0), z, c;
+        e[q] = 1.0;
+        inverse(e, z);
+        if (!gmres(z, c)) return;
+        cand.push_back(q);
+        col.push_back(c);
+        newton_floor++;
+      }
+      const int nc = cand.size();
+      Eigen::MatrixXd R(nc, nc);
+      Eigen::VectorXd r0(nc);
+      for (int i = 0; i < nc; i++) {
+        r0[i] = x[cand[i]] + d0[cand[i]] - p_cav;
+        for (int j = 0; j < nc; j++) R(i, j) = col[j][cand[i]];
+      }
+      int best = -1, best_count = nc + 1;
+      double best_viol = INFINITY;
+      Eigen::VectorXd best_s = Eigen::VectorXd::Zero(nc);
+      for (int mask = 0; mask < (1 << nc); mask++) {
+        std::vector<int> h;
+        for (int i = 0; i < nc; i++)
+          if (mask & (1 << i)) h.push_back(i);
+        Eigen::VectorXd sh = Eigen::VectorXd::Zero(nc);
+        if (!h.empty()) {
+          Eigen::MatrixXd Rh(h.size(), h.size());
+          Eigen::VectorXd bh(h.size());
+          for (size_t i = 0; i < h.size(); i++) {
+            bh[i] = -r0[h[i]];
+            for (size_t j = 0; j < h.size(); j++) Rh(i, j) = R(h[i], h[j]);
+          }
+          const Eigen::VectorXd v = Rh.colPivHouseholderQr().solve(bh);
+          if (!v.allFinite()) continue;
+          for (size_t i = 0; i < h.size(); i++) sh[h[i]] = v[i];
+        }
+        const Eigen::VectorXd pc = r0 + R * sh;
+        bool below_floor = false;
+        double viol = 0.0;    // negative supplies, as pressures (by the diagonal of R)
+        for (int i = 0; i < nc; i++) {
+          if (!(mask & (1 << i)) && pc[i] < -eps) below_floor = true;
+          viol = std::max(viol, -sh[i] * std::fabs(R(i, i)));
+        }
+        if (below_floor) continue;
+        const int count = h.size();
+        if (viol < best_viol - eps || (viol <= best_viol + eps && count < best_count)) {
+          best = mask;
+          best_count = count;
+          best_viol = viol;
+          best_s = sh;
+        }
+      }
+      if (best < 0) break;
+      d = d0;
+      held.assign(nc, 0);
+      for (int j = 0; j < nc; j++) {
+        held[j] = (best >> j) & 1;
+        for (int q = 0; q < n; q++) d[q] += best_s[j] * col[j][q];
+      }
+    }
+    for (size_t j = 0; j < held.size(); j++)
+      if (held[j]) d[cand[j]] = p_cav - x[cand[j]];    // at the floor, not a rounding off it
   }
-  newton_krylov += k;
+  double dmax;
+  const double cut = trust(d, dmax);
+  if (cut < 1.0) newton_cut++;
+  for (int q = 0; q < n; q++) p[q] = x[q] + cut * d[q];
+  floor_pressures();
 }
 
 /* Balance with the geometry: the step's injected - outflow - matrix storage against the change
@@ -2046,14 +2152,16 @@ void FixHFRACFlow::post_run()
     }
     utils::logmesg(lmp,
                    "fix hfrac/flow: cavitation: {} nodes at the floor {:.6g}, void (fluid lag) "
-                   "{:.6g} of fracture storage {:.6g}\n",
-                   npin, p_cav, vol, tot.fracture + vol);
+                   "{:.6g} of fracture storage {:.6g}; {} candidates of the floor in Newton "
+                   "steps\n",
+                   npin, p_cav, vol, tot.fracture + vol, newton_floor);
   }
   ncouple = 0;
   couple_most = 0;
   newton_krylov = 0;
   newton_cut = 0;
   newton_fixed = 0;
+  newton_floor = 0;
 }
 
 double FixHFRACFlow::compute_vector(int n)

@@ -121,6 +121,7 @@ class FixHFRACFlow : public Fix, public HFRAC_NS::RelaxListener {
   std::vector<double> open_dir;     // per throat: opening direction (0 0: closed)
   bigint newton_krylov;             // GMRES iterations of the Newton steps in this run
   bigint newton_cut;                // Newton steps cut to the trust region in this run
+  bigint newton_floor;              // candidates of the floor in Newton steps
   bigint newton_fixed;              // and replaced by the plain fixed point
   void newton_step(const std::vector<double> &x);
   // backtracking of the coupling iteration: merit of the last solve's entry state, the last
