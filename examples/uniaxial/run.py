@@ -36,7 +36,7 @@ def run(args):
         write_triangles(data + ".triangles", net)
     var = {"data": data, "seed": args.seed, "sign": 1 if args.mode == "tension" else -1,
            "de": args.de, "steps": args.steps, "tol": args.tol, "method": args.method,
-           "compress": args.compression, "out": args.out, "potdir": os.path.join(TOP, "potentials"),
+           "compress": args.compression, "out": args.out, "potdir": args.potdir,
            "pot": args.pot, "maxiter": args.maxiter, "rewind": args.rewind,
            "unconverged": args.unconverged, "loose": args.loose}
     cmd = sum((["-var", k, str(v)] for k, v in var.items()), [])
@@ -54,18 +54,16 @@ def run(args):
 
 
 def analyse(args, wall):
-    s = np.loadtxt(os.path.join(args.out, "stress_strain.csv"), delimiter=",", skiprows=1)
-    step, eyy, exx, syy, broken = s[:, 0], s[:, 1], s[:, 2], s[:, 3], s[:, 4]
+    from hfrac.calibrate import properties
+    csv = os.path.join(args.out, "stress_strain.csv")
+    s = np.loadtxt(csv, delimiter=",", skiprows=1)
     sign = 1.0 if args.mode == "tension" else -1.0
-    ip = int(np.argmax(sign * syy))
-    peak = sign * syy[ip]
-    lin = (np.arange(len(syy)) <= ip) & (sign * syy <= 0.5 * peak) & (step > 0)
-    E = np.polyfit(eyy[lin], syy[lin], 1)[0]
-    nu = -np.polyfit(eyy[lin], exx[lin], 1)[0]
-    res = {"mode": args.mode, "E": E, "nu": nu, "peak_stress": peak,
-           "strain_at_peak": abs(eyy[ip]), "broken_at_peak": int(broken[max(ip - 1, 0)]),
-           "broken_total": int(broken[-1]), "load_steps": int(step[-1]), "wall_time_s": wall,
-           "post_peak_drop": float((peak - sign * syy[-1]) / peak),
+    ip = int(np.argmax(sign * s[:, 3]))
+    p = properties(csv, sign)
+    res = {"mode": args.mode, "E": p["E"], "nu": p["nu"], "peak_stress": p["peak_stress"],
+           "strain_at_peak": p["strain_at_peak"], "broken_at_peak": p["broken_at_peak"],
+           "broken_total": int(s[-1, 4]), "load_steps": p["load_steps"], "wall_time_s": wall,
+           "post_peak_drop": p["drop_at_end"],
            "seed": args.seed, "packing_seed": args.packing_seed, "de": args.de, "tol": args.tol,
            "method": args.method, "compression_in_eq3": args.compression, "ranks": args.np,
            "pot": args.pot, "maxiter": args.maxiter, "rewind": args.rewind,
@@ -171,7 +169,9 @@ def main(argv=None):
     ap.add_argument("--tol", type=float, default=1e-6)
     ap.add_argument("--method", default="newton")
     ap.add_argument("--compression", default="no", help="compressive strain counts in eq. 3")
-    ap.add_argument("--pot", default="huang2013", help="parameter set in potentials/")
+    ap.add_argument("--pot", default="huang2013", help="parameter set in --potdir")
+    ap.add_argument("--potdir", default=os.path.join(TOP, "potentials"),
+                    help="folder of the parameter sets (default potentials/)")
     ap.add_argument("--maxiter", type=int, default=None,
                     help="Newton iterations per relaxation (default 100; compression 20)")
     ap.add_argument("--rewind", default="no",
