@@ -71,6 +71,18 @@ def test_a_poisson_ratio_the_lattice_cannot_give_stops_with_a_message(tmp_path):
     assert not (tmp_path / "x.hfrac").exists()
 
 
+def test_a_compression_that_ends_before_its_peak_stops_with_its_cause(tmp_path):
+    """Equal tensile and compressive strength: the start puts phi_c/eps_c at the smallest
+    searched (0.1), where the rotation term of eq. 3 breaks beams everywhere and more than a
+    tenth of the discs come loose before the compressive peak: a one-line error with the cause."""
+    p = calibrate(SMALL + ["--sigma-c", "2.74e-3", "--out", str(tmp_path / "x.hfrac")])
+    assert p.returncode == 2
+    last = p.stderr.strip().splitlines()[-1]
+    assert last.startswith("ERROR: compression on packing ")
+    assert "before it fell 10 % past its peak: more than a tenth of the discs in loose pieces" in last
+    assert not (tmp_path / "x.hfrac").exists()
+
+
 @pytest.mark.parametrize("args, message", [
     (["--nu", "0.6"], "--nu 0.6: must be in (0, 0.5)"),
     (["--sigma-t", "-1"], "--sigma-t -1: must be a positive number"),

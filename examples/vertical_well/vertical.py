@@ -278,6 +278,9 @@ def main(argv=None):
     ap.add_argument("--Km", type=float, default=K_M_HIGH,
                     help=f"K_m of the high case (default {K_M_HIGH}); the others follow from it")
     ap.add_argument("--matrix", default="no", choices=["yes", "no"])
+    ap.add_argument("--pot", default="huang2013",
+                    help="parameter set in potentials/ (default huang2013; the rates, K_m and the "
+                         "physical equivalent are computed from huang2013's measured E' and K_Ic)")
     ap.add_argument("--movie", action="store_true", help="write growth.mp4 (needs ffmpeg)")
     ap.add_argument("--progress", action="store_true")
     ap.add_argument("--out", default=os.path.join(os.getcwd(), "vertical_well"))
@@ -297,7 +300,7 @@ def main(argv=None):
             print(f"{case}, packing seed {seed}, {a.width:g} x {a.width:g}: {out}", flush=True)
             try:
                 wall, par = run_case(out, case, a.width, seed, a.np, a.steps, a.dt, a.progress,
-                                     a.matrix, K_m_high=a.Km)
+                                     a.matrix, extra={"pot": a.pot}, K_m_high=a.Km)
             except RuntimeError as e:
                 # a run that stops with an error is reported, with its message, and the others go on
                 res = {"case": case, "seed": seed, "width": a.width,

@@ -46,7 +46,7 @@ INPUT = os.path.join(TOP, "examples", "uniaxial", "in.uniaxial")
 PAPER = {"E": 1.6, "nu": 0.25, "sigma_t": 2.74e-3, "sigma_c": 2.2e-2, "strain_t": 1.75e-3,
          "strain_c": 1.4e-2}
 A_MIN, A_MAX = 1e-3, 1.0      # k_s/k_n searched in this range
-PAST_STEPS, PAST_DROP = 5, 0.03   # a compression that ended unconverged: past its peak (Lab)
+PAST_DROP = 0.05   # a compression that ended unconverged is past its peak once this far below (Lab)
 R_MIN, R_MAX = 0.1, 1e3       # phi_c/eps_c searched in this range
 # d ln sigma / d ln r, the first Newton step's slopes (measured on the paper's sample: packing 1,
 # 0.30 and 0.57 for r from 5/3 to 5, 0.14 and 0.47 from 5 to 12; packings 1-5, sigma_c 0.66 from
@@ -165,22 +165,33 @@ class Lab:
         if kind != "elastic" and res["drop_at_end"] <= self.drop:
             # past a compressive peak the crushing blocks need not have an equilibrium near the
             # last one (examples/uniaxial/README.md): a run that ended on a relaxation above tol
-            # counts as past its peak once its stress stayed below the peak for PAST_STEPS load
-            # steps and fell PAST_DROP below it (the largest dip before a peak measured: 3.0 %)
-            last = int(np.loadtxt(csv, delimiter=",", skiprows=1, ndmin=2)[-1, 0])
-            past = res["load_steps"] - res["peak_step"]
-            if (kind == "compression" and last > res["load_steps"] and past >= PAST_STEPS
-                    and res["drop_at_end"] >= PAST_DROP):
+            # counts as past its peak once its last equilibrium fell PAST_DROP below the peak
+            # (the largest dip before a peak measured: 3.0 %)
+            rows = np.loadtxt(csv, delimiter=",", skiprows=1, ndmin=2)
+            last = int(rows[-1, 0])
+            if kind == "compression" and last > res["load_steps"] and res["drop_at_end"] >= PAST_DROP:
                 res["ended"] = "unconverged past the peak"
             else:
                 raise CalibrationError(
-                    f"{kind} on packing {seed} ended before it fell {100 * self.drop:g} % past "
-                    f"its peak (load step {last}; {out}/log.lammps says why)")
+                    f"{kind} on packing {seed} ended at load step {last} before it fell "
+                    f"{100 * self.drop:g} % past its peak: {self.why(rows, var)} ({out})")
         if res["breaks_in_peak_step"] >= var["maxbreak"]:
             raise CalibrationError(f"{kind} on packing {seed}: its peak is in a load step cut at "
                                    f"{var['maxbreak']} removals ({out})")
         res["wall_time_s"] = wall
         return res
+
+    def why(self, rows, var):
+        """Why in.uniaxial ended a run (its fix halt conditions, or the step limit)."""
+        if rows[-1, 7] > self.tol:
+            return f"a relaxation stopped above tol (residual {rows[-1, 7]:.3g})"
+        with open(self.data[var["seed"]]) as f:
+            n = next(int(l.split()[0]) for l in f if l.strip().endswith(" atoms"))
+        if rows[-1, 9] > 0.1 * n:
+            return f"more than a tenth of the discs in loose pieces ({int(rows[-1, 9])})"
+        if int(rows[-1, 0]) >= var["steps"]:
+            return f"the limit of {var['steps']} load steps"
+        return "see its log.lammps"
 
     def cached(self, params, kinds):
         """The results of an earlier evaluation in the work folder with the same constants,
