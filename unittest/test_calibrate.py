@@ -63,6 +63,20 @@ def test_calibrated_set_holds_on_a_packing_it_was_not_fitted_on(calibrated, tmp_
     assert res["peak_stress"] == pytest.approx(2.74e-3, rel=0.35)
 
 
+def test_calibration_to_another_rock(tmp_path):
+    """A rock the start values were not measured on: E ten times the paper's, nu 0.2, a tensile
+    strain at peak five times smaller and a strength ratio of 6."""
+    out = tmp_path / "other.hfrac"
+    p = calibrate(SMALL + ["--E", "16", "--nu", "0.2", "--sigma-t", "5e-3", "--sigma-c", "3e-2",
+                           "--tol", "0.05", "--out", str(out)])
+    assert p.returncode == 0, p.stdout[-2000:] + p.stderr[-2000:]
+    res = json.load(open(str(out) + ".work/calibration.json"))
+    for k, v in (("E", 16), ("nu", 0.2), ("sigma_t", 5e-3), ("sigma_c", 3e-2)):
+        assert res["measured"][k]["mean"] == pytest.approx(v, rel=0.05), k
+    # E is proportional to k_n: ten times the paper's E needs about ten times its k_n
+    assert 8 < res["params"]["kn"] < 16
+
+
 def test_a_poisson_ratio_the_lattice_cannot_give_stops_with_a_message(tmp_path):
     p = calibrate(SMALL + ["--nu", "0.4", "--out", str(tmp_path / "x.hfrac")])
     assert p.returncode == 2
