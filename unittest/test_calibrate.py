@@ -134,3 +134,11 @@ def test_properties_fit(tmp_path):
     assert r["E"] == pytest.approx(1.5) and r["nu"] == pytest.approx(0.2)
     assert r["peak_stress"] == pytest.approx(9e-4) and r["strain_at_peak"] == pytest.approx(6e-4)
     assert r["drop_at_end"] == pytest.approx(0.8) and math.isfinite(r["E"])
+
+
+def test_a_failed_run_is_one_line_with_its_error():
+    from hfrac.calibrate import failure
+    e = RuntimeError("lmp failed in /x/eval03/tension1:\nLAMMPS (4 Feb 2025)\nERROR: Fix hfrac/relax "
+                     "stopped at residual 2 > tol 1e-06 (src/HFRAC/fix_hfrac_relax.cpp:553)\nLast command: run\n")
+    assert failure(e) == ("lmp failed in /x/eval03/tension1: Fix hfrac/relax stopped at residual 2 > "
+                          "tol 1e-06 (src/HFRAC/fix_hfrac_relax.cpp:553)")

@@ -52,6 +52,22 @@ def test_toughness_first_break_where_the_linear_response_says(tmp):
             assert (int(first[1]), int(first[2])) == tuple(sorted(c["first_beam"]))
 
 
+def test_toughness_of_another_parameter_set(tmp):
+    """--pot: the beams of a potential file. The set calibrated to the paper's rock has higher
+    k_n, eps_c and a phi_c 14 times the paper's, so a crack's first break needs a higher
+    pressure: measured 1.7-2.2 x the paper's constants' K_Ic at a = 6-12 (README)."""
+    import json
+    import subprocess
+    from hfrac.run import clean_env
+    base = crack.toughness([4.0], [1], str(tmp / "paper"))["cases"][0]["K_Ic"]
+    p = subprocess.run([sys.executable, os.path.join(TOP, "examples", "crack", "crack.py"), "toughness",
+                        "--a", "4", "--seeds", "1", "--pot", "huang2013_calibrated", "--out",
+                        str(tmp / "cal")], capture_output=True, text=True, timeout=300, env=clean_env())
+    assert p.returncode == 0, p.stdout[-1500:] + p.stderr[-1500:]
+    cal = json.load(open(tmp / "cal" / "crack.json"))["cases"][0]["K_Ic"]
+    assert 1.3 < cal / base < 3.0
+
+
 @pytest.mark.parametrize("seed", [1, 3])
 def test_kgd_toughness_regime(tmp, seed):
     # a crack cut to a0 = 4, guided along its line, fed at a constant rate, impermeable matrix,

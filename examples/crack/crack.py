@@ -49,6 +49,18 @@ def path_coeff(seed, uniform):
     return (UNIFORM_PATH if uniform else HUANG2013).format(seed=seed)
 
 
+def use_potential(name):
+    """toughness --pot: the breakable beams of potentials/NAME.hfrac, and unbreakable ones of
+    its k_n and k_s/k_n (the probe is linear, so E_LATTICE only scales the probe's pressure)."""
+    from hfrac.calibrate import Params
+    global HUANG2013, UNBREAKABLE
+    p = Params.read(os.path.join(TOP, "potentials", name + ".hfrac"))
+    def coeff(q):
+        return q.bond_coeff().split("bond_coeff * ", 1)[1].replace("${seed}", "{seed}")
+    HUANG2013 = coeff(p)
+    UNBREAKABLE = coeff(p.copy(epsc=0.5, phic=0.5, cv=(p.cv[0], 0.0, 0.0)))
+
+
 def cracked_packing(wd, width, a, seed, guided=False):
     """A width x width packing (seed) without the bonds that cross y = width/2 within a of the
     centre; guided: the other bonds that cross that line are of type 2 (the crack's path), all
@@ -422,8 +434,14 @@ def main(argv=None):
                     help="kgd: fix hfrac/flow matrix (default no: no flow through intact rock)")
     ap.add_argument("--Km", type=float, default=None,
                     help="kgd: the dimensionless toughness (default: the toughness regime, about 5)")
+    ap.add_argument("--pot", default=None,
+                    help="toughness: the beams of potentials/POT.hfrac (default the paper's constants)")
     ap.add_argument("--out", default="crack_out")
     a = ap.parse_args(argv)
+    if a.pot:
+        if a.case != "toughness" or a.uniform:
+            ap.error("--pot is for the toughness case without --uniform")
+        use_potential(a.pot)
     t = time.perf_counter()
     if a.case == "sneddon":
         width = a.width or 20 * a.a[0]

@@ -18,11 +18,12 @@ What it uses (measured; doc in examples/uniaxial/README.md, Calibration):
 - Tension uses `rewind yes` (every load step cut back to the load of its first break): its peak
   is the load of the break that starts the failure, not a point of the load grid (fixed steps
   sample it up to a step low, 1.75 % at the paper's step). Compression, whose curve is flat at
-  its peak, uses fixed load steps of eps_c/30 (the paper's 1e-4 at its eps_c; rewind took
-  several times longer there, measured), and stops 10 % past its peak. Both load steps are in
+  its peak, uses fixed load steps of eps_c/30 (the paper's 1e-4 at its eps_c; rewind took 1.4x
+  as long at the paper's constants and about 5x at r = 12, measured), and stops 10 % past its
+  peak. Both load steps are in
   proportion to eps_c, so the scale s moves the load grid with the break loads. Past the peak
   a compression step's avalanche is cut at a thirtieth of the discs' number of removals per
-  load step (fix hfrac/relax maxbreak; 2.5x faster at the paper's size, same peak, measured): a
+  load step (fix hfrac/relax maxbreak; 2.5x faster at r = 12 on packing 1, same peak): a
   removal at a fixed load only lowers the stress, so a stress already 10 % below the peak in a
   cut step is an upper bound of that step's, and the peak row itself must not be a cut one.
 The runs of one iteration go side by side (--jobs processes).
@@ -139,7 +140,7 @@ class Lab:
         os.makedirs(work, exist_ok=True)
         from .network import write_data
         from .packing import pack
-        self.data, self.maxbreak = {}, {}
+        self.data, self.maxbreak, self.discs = {}, {}, {}
         for s in seeds:
             path = os.path.join(work, f"packing{s}_{width:g}x{height:g}.data")
             if not os.path.exists(path):
@@ -147,7 +148,7 @@ class Lab:
             self.data[s] = path
             with open(path) as f:
                 n = next(int(l.split()[0]) for l in f if l.strip().endswith(" atoms"))
-            self.maxbreak[s] = max(20, n // 30)
+            self.discs[s], self.maxbreak[s] = n, max(20, n // 30)
 
     def _one(self, out, kind, seed, de):
         os.makedirs(out, exist_ok=True)
@@ -185,9 +186,7 @@ class Lab:
         """Why in.uniaxial ended a run (its fix halt conditions, or the step limit)."""
         if rows[-1, 7] > self.tol:
             return f"a relaxation stopped above tol (residual {rows[-1, 7]:.3g})"
-        with open(self.data[var["seed"]]) as f:
-            n = next(int(l.split()[0]) for l in f if l.strip().endswith(" atoms"))
-        if rows[-1, 9] > 0.1 * n:
+        if rows[-1, 9] > 0.1 * self.discs[var["seed"]]:
             return f"more than a tenth of the discs in loose pieces ({int(rows[-1, 9])})"
         if int(rows[-1, 0]) >= var["steps"]:
             return f"the limit of {var['steps']} load steps"
@@ -399,6 +398,15 @@ def write_potential(path, p, target, meas, args, lab):
         fh.write("\n".join(lines) + "\n")
 
 
+def failure(e):
+    """One line for a calibration that stopped: its message, or a failed run's folder and the
+    ERROR line of its log."""
+    text = str(e)
+    if isinstance(e, RuntimeError) and "ERROR" in text:
+        return f"{text.splitlines()[0].rstrip(':')}: {hrun.error_line(text).removeprefix('ERROR: ')}"
+    return text.splitlines()[0] if text else type(e).__name__
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(prog="python -m hfrac.calibrate", description=__doc__.split("\n")[0])
     ap.add_argument("--E", type=float, default=PAPER["E"], help="Young's modulus (2D)")
@@ -445,7 +453,7 @@ def main(argv=None):
         try:
             base, rows = sensitivity(lab, Params.read(args.sensitivity), args.step)
         except (CalibrationError, RuntimeError, OSError) as e:
-            print(f"ERROR: {str(e).splitlines()[0]}", file=sys.stderr)
+            print(f"ERROR: {failure(e)}", file=sys.stderr)
             return 2
         table = sensitivity_table(rows)
         with open(os.path.join(lab.work, "sensitivity.json"), "w") as fh:
@@ -464,7 +472,7 @@ def main(argv=None):
         p = p.copy(epsc=epsc, phic=epsc * r)
         p, m, n = fit_strength(lab, target, p, args.tol, args.maxit)
     except (CalibrationError, RuntimeError) as e:
-        print(f"ERROR: {str(e).splitlines()[0]}", file=sys.stderr)
+        print(f"ERROR: {failure(e)}", file=sys.stderr)
         return 2
     meas = summary(m)
     for k in ("E", "nu"):
