@@ -32,12 +32,31 @@ def calibrated(tmp_path_factory):
 
 
 def test_calibration_reaches_the_targets(calibrated):
-    """The four means within the tolerance, and the record of them in the potential file."""
+    """The four means within the tolerance, read again from the runs' own stress_strain.csv of
+    the evaluation with the written constants (not from the module's summary), and the record
+    in the potential file."""
+    import glob
+    import numpy as np
     out, res = calibrated
-    m, t = res["measured"], res["target"]
-    for k in ("E", "nu", "sigma_t", "sigma_c"):
-        assert m[k]["mean"] == pytest.approx(t[k], rel=0.05), k
     text = out.read_text()
+    line = [l for l in text.splitlines() if l.startswith("bond_coeff")][0]
+    folder = [os.path.dirname(f) for f in glob.glob(str(out) + ".work/eval*/params.hfrac")
+              if open(f).read().strip() == line][0]
+    peaks, E, nu = {}, [], []
+    for kind, sign in (("tension", 1), ("compression", -1)):
+        for s in (1, 2):
+            a = np.loadtxt(os.path.join(folder, f"{kind}{s}", "stress_strain.csv"), delimiter=",",
+                           skiprows=1, ndmin=2)
+            peaks.setdefault(kind, []).append((sign * a[:, 3]).max())
+            if kind == "tension":   # the first two load steps are elastic (no beam broken yet)
+                assert a[2, 4] == 0
+                E.append(a[2, 3] / a[2, 1])
+                nu.append(-a[2, 2] / a[2, 1])
+    t = res["target"]
+    assert np.mean(E) == pytest.approx(t["E"], rel=0.05)
+    assert np.mean(nu) == pytest.approx(t["nu"], rel=0.05)
+    assert np.mean(peaks["tension"]) == pytest.approx(t["sigma_t"], rel=0.05)
+    assert np.mean(peaks["compression"]) == pytest.approx(t["sigma_c"], rel=0.05)
     assert "targets: E 1.6 nu 0.25 sigma_t 0.00274 sigma_c 0.022" in text
     assert "hfrac.calibrate" in text and "--size 20x40" in text
     # the paper's strength ratio needs phi_c well above eps_c (with r = 5/3 it is about 3-4)
