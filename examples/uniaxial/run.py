@@ -57,9 +57,8 @@ def analyse(args, wall):
     from hfrac.calibrate import properties
     csv = os.path.join(args.out, "stress_strain.csv")
     s = np.loadtxt(csv, delimiter=",", skiprows=1)
-    sign = 1.0 if args.mode == "tension" else -1.0
-    ip = int(np.argmax(sign * s[:, 3]))
-    p = properties(csv, sign)
+    p = properties(csv, 1.0 if args.mode == "tension" else -1.0)
+    ip = p["peak_step"]     # one row per load step from step 0
     res = {"mode": args.mode, "E": p["E"], "nu": p["nu"], "peak_stress": p["peak_stress"],
            "strain_at_peak": p["strain_at_peak"], "broken_at_peak": p["broken_at_peak"],
            "broken_total": int(s[-1, 4]), "load_steps": p["load_steps"], "wall_time_s": wall,

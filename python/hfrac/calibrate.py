@@ -192,16 +192,20 @@ class Lab:
             return f"the limit of {var['steps']} load steps"
         return "see its log.lammps"
 
+    def key(self, params):
+        """What an evaluation's results depend on besides the tests (as stored in JSON)."""
+        return json.loads(json.dumps({"params": params.bond_coeff(), "seeds": self.seeds,
+                                      "tol": self.tol, "drop": self.drop, "data": self.data}))
+
     def cached(self, params, kinds):
         """The results of an earlier evaluation in the work folder with the same constants,
         tests and settings (a rerun, or --sensitivity at a calibration's constants)."""
         import glob
-        key = {"params": params.bond_coeff(), "seeds": self.seeds, "tol": self.tol,
-               "drop": self.drop, "data": self.data}
+        key = self.key(params)
         for path in sorted(glob.glob(os.path.join(self.work, "eval*", "result.json"))):
             with open(path) as f:
                 d = json.load(f)
-            if d.get("key") == json.loads(json.dumps(key)) and all(k in d["results"] for k in kinds):
+            if d.get("key") == key and all(k in d["results"] for k in kinds):
                 say(f"reusing {os.path.dirname(path)}")
                 self.evals += 1
                 self.reused += 1
@@ -237,9 +241,8 @@ class Lab:
         self.runs += len(jobs)
         out = {k: [r for (kk, _), r in zip(jobs, res) if kk == k] for k in kinds}
         with open(os.path.join(folder, "result.json"), "w") as f:
-            json.dump({"params": params.as_dict(), "results": out,
-                       "key": {"params": params.bond_coeff(), "seeds": self.seeds, "tol": self.tol,
-                               "drop": self.drop, "data": self.data}}, f, indent=1)
+            json.dump({"params": params.as_dict(), "results": out, "key": self.key(params)}, f,
+                      indent=1)
         return out
 
 
@@ -258,8 +261,6 @@ def say(*a):
 def fit_elastic(lab, target, p, tol):
     """k_s/k_n for the target nu (secant on the measured nu), then k_n for the target E."""
     nu_t, E_t = target["nu"], target["E"]
-    if not 0.0 < nu_t < 0.5:
-        raise CalibrationError(f"nu {nu_t:g} is outside (0, 0.5)")
     # first guess: the regular triangular lattice, nu = (1 - a)/(3 + a)
     a = min(max((1 - 3 * nu_t) / (1 + nu_t), A_MIN), A_MAX)
     hist = []
@@ -293,8 +294,6 @@ def fit_strength(lab, target, p, tol, maxit):
     """eps_c and phi_c for the target strengths: Newton steps in (ln s, ln r) with the measured
     slopes in r (see the module's doc). Returns the parameters and the last measurements."""
     st, sc = target["sigma_t"], target["sigma_c"]
-    if st <= 0 or sc <= 0:
-        raise CalibrationError("sigma_t and sigma_c must be positive")
     gt, gc = SLOPE_T, SLOPE_C
     prev = None
     for it in range(maxit):
