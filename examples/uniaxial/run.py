@@ -90,8 +90,9 @@ def discs(out):
 
 
 def unconverged(out):
-    """Relaxations that stopped above the tolerance (warnings in the log)."""
-    return sum("Fix hfrac/relax stopped at residual" in l for l in open(os.path.join(out, "log.lammps")))
+    """Relaxations that stopped above the tolerance (fix hfrac/relax's end-of-run line)."""
+    from hfrac.run import log_times
+    return log_times(os.path.join(out, "log.lammps"))["unconverged_relaxations"]
 
 
 def plots(args, res, s, ip):

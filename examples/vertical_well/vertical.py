@@ -8,7 +8,8 @@ and draws it.
 
 Cases (README.md): high (the high rate and the high viscosity, Figs. 6a and 7a), half (half
 the rate, Fig. 6b), lowvisc (the high rate with 100 times lower viscosity: lambda 100 times
-larger, Fig. 7b). Writes OUT/CASE_sSEED/ (the run's files, result.json, pattern.png,
+larger, Fig. 7b). --scheme paper solves them with the paper's staggered scheme instead (SCHEMES;
+its runs are named paper_CASE). Writes OUT/CASE_sSEED/ (the run's files, result.json, pattern.png,
 history.png, pngs/frame_*.png, growth.mp4 with ffmpeg, vtk/*.vtu) and OUT/summary.json, summary.md.
 """
 import argparse
@@ -46,6 +47,14 @@ APERTURE = 1e-3
 # M vertex reaching 0.35 of the width at time T_REACH of the 100 x 100 scene
 K_M_HIGH = 1.0
 T_REACH = 40.0
+# how flow and mechanics are solved (README: the paper's scheme): coupled, this package's
+# default (flow and relaxation iterated to convergence within each step, a cavitation floor,
+# the pressure's force over each disc's dual cell); paper, the staggered scheme of the paper
+# (the flow solved once at the start of each step, no floor, eq. 10's force), dumped every
+# step: its runs end when a relaxation under its pressures stops above the tolerance, and the
+# last frame is the step before
+SCHEMES = {"coupled": {},
+           "paper": {"couple": "no", "cav": "no", "force": "yes", "dump": 1}}
 
 
 def inputs(width, case, K_m_high=K_M_HIGH):
@@ -128,8 +137,9 @@ def write_json(path, obj):
         json.dump(obj, f, indent=1)
 
 
-def analyse(out, case, width, seed, wall, par, np_=1):
-    """Measures of a finished run, written to result.json."""
+def analyse(out, case, width, seed, wall, par, np_=1, failed=None):
+    """Measures of a run at its last frame, written to result.json (failed: the error that
+    stopped it)."""
     c = (0.5 * width, 0.5 * width)
     br = fracture.read_breaks(os.path.join(out, "breaks.txt"))
     st = fracture.read_steps(os.path.join(out, "steps.txt"))
@@ -138,7 +148,10 @@ def analyse(out, case, width, seed, wall, par, np_=1):
     fsteps = fracture.frames(prefix)
     last = fracture.Frame(prefix, fsteps[-1])
     res = {"case": case, "width": width, "seed": seed, "ranks": np_, "wall_s": wall,
-           "inputs": par, "steps": int(len(st)), "time": float(st[-1, 0])}
+           "inputs": par, "steps": int(len(st)), "time": float(st[-1, 0]),
+           "frame_step": fsteps[-1], "frame_time": last.time}
+    if failed:
+        res["failed"] = failed
     res.update(hrun.log_times(os.path.join(out, "log.lammps")))
     res["broken"] = int(len(br))
     res["s_per_broken_beam"] = wall / max(len(br), 1)
@@ -180,7 +193,8 @@ def pictures(out, res, movie=False):
     fig, ax = plt.subplots(1, 2, figsize=(11, 5))
     lc = frame_axes(ax[0], last, "aperture")
     fig.colorbar(lc, ax=ax[0], label="aperture (bond lengths)")
-    ax[0].set_title(f"{res['case']}, seed {res['seed']}: {res['broken']} broken beams, t = {last.time:.3g}")
+    ax[0].set_title(f"{res['case']}, seed {res['seed']}: {res['pattern']['broken']} broken beams, "
+                    f"t = {last.time:.3g}")
     lc = frame_axes(ax[1], last, "pressure")
     fig.colorbar(lc, ax=ax[1], label="pressure p / E")
     ax[1].set_title("fractures by fluid pressure")
@@ -281,6 +295,8 @@ def main(argv=None):
     ap.add_argument("--pot", default="huang2013",
                     help="parameter set in potentials/ (default huang2013; the rates, K_m and the "
                          "physical equivalent are computed from huang2013's measured E' and K_Ic)")
+    ap.add_argument("--scheme", default="coupled", choices=sorted(SCHEMES),
+                    help="coupled (default) or the paper's staggered scheme (README)")
     ap.add_argument("--movie", action="store_true", help="write growth.mp4 (needs ffmpeg)")
     ap.add_argument("--progress", action="store_true")
     ap.add_argument("--out", default=os.path.join(os.getcwd(), "vertical_well"))
@@ -295,21 +311,28 @@ def main(argv=None):
                 with open(f) as fj:
                     results.append(json.load(fj))
     for case in ([] if a.summary else a.cases):
+        name = case if a.scheme == "coupled" else f"{a.scheme}_{case}"
         for seed in a.seeds:
-            out = os.path.join(os.path.abspath(a.out), f"{case}_s{seed}")
-            print(f"{case}, packing seed {seed}, {a.width:g} x {a.width:g}: {out}", flush=True)
+            out = os.path.join(os.path.abspath(a.out), f"{name}_s{seed}")
+            print(f"{name}, packing seed {seed}, {a.width:g} x {a.width:g}: {out}", flush=True)
+            t0 = time.perf_counter()
+            failed = None
             try:
                 wall, par = run_case(out, case, a.width, seed, a.np, a.steps, a.dt, a.progress,
-                                     a.matrix, extra={"pot": a.pot}, K_m_high=a.Km)
+                                     a.matrix, extra=dict(SCHEMES[a.scheme], pot=a.pot),
+                                     K_m_high=a.Km)
             except RuntimeError as e:
-                # a run that stops with an error is reported, with its message, and the others go on
-                res = {"case": case, "seed": seed, "width": a.width,
-                       "failed": hrun.error_line(str(e))}
-                write_json(os.path.join(out, "result.json"), res)
-                print(f"  stopped: {res['failed']}", flush=True)
-                results.append(res)
-                continue
-            res = analyse(out, case, a.width, seed, wall, par, a.np)
+                # a run that stops with an error is reported, with its message, and the others
+                # go on; its last frame is measured and drawn (the means of summary leave it out)
+                failed = hrun.error_line(str(e))
+                wall, par = time.perf_counter() - t0, inputs(a.width, case, a.Km)
+                print(f"  stopped: {failed}", flush=True)
+                if not fracture.frames(os.path.join(out, "frames", "pores")):
+                    res = {"case": name, "seed": seed, "width": a.width, "failed": failed}
+                    write_json(os.path.join(out, "result.json"), res)
+                    results.append(res)
+                    continue
+            res = analyse(out, name, a.width, seed, wall, par, a.np, failed)
             pictures(out, res, a.movie)
             p = res["pattern"]
             print(f"  {res['broken']} broken beams in {wall:.0f} s ({res['s_per_broken_beam']:.2f} s "

@@ -105,7 +105,9 @@ def log_times(path, total=False):
     """Wall times of a run from its log.lammps: the loop, fix hfrac/relax's relaxation (force
     evaluations, assemblies, linear solves) and fix hfrac/flow's (assembly, AMG setup, Krylov,
     gather and volumes), and the coupling solves: of the last run command, or with total of
-    all of them (a script that runs one step at a time: the fixes report each run)."""
+    all of them (a script that runs one step at a time: the fixes report each run); and the
+    relaxations that stopped above their tolerance (with fix hfrac/relax unconverged continue),
+    over all runs."""
     with open(path) as f:
         text = f.read()
     runs = (lambda m: m) if total else (lambda m: m[-1:])
@@ -120,4 +122,7 @@ def log_times(path, total=False):
     out["flow_s"] = sum(float(x) for r in m for x in r) if m else float("nan")
     m = runs(re.findall(r"in this run (\d+) coupling solves", text))
     out["coupling_solves"] = sum(map(int, m))
+    # printed only by a run that had any: the sum over the log's runs
+    m = re.findall(r"(\d+) relaxations stopped above tol", text)
+    out["unconverged_relaxations"] = sum(map(int, m))
     return out

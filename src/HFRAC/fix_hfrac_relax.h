@@ -117,6 +117,7 @@ class FixHFRACRelax : public Fix, public HFRAC_NS::Relaxer {
   inline bool mobile(int i) const;    // in the group and not loose
 
   double residual();
+  void check_bounds();
   void rotate(int i, double dtheta);
   int relax_newton();
   int line_search(const std::vector<double> &du, double &resid, int nhalf, int &assemble,
