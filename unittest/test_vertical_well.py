@@ -70,6 +70,26 @@ def test_without_the_floor_tip_pores_go_to_suction(tmp_path):
     assert lo < -0.2 * hi
 
 
+def test_the_papers_staggered_scheme_ends_in_an_avalanche(tmp_path, small):
+    """vertical.py --scheme paper: the flow solved once per step, no floor, eq. 10's force. The
+    fracture volume a relaxation opens is seen by the flow only in the next step: the pressures
+    swing, and the run ends in an avalanche (measured at 40 x 40, seed 2: 39 beams by step 21,
+    51 more in step 22, a boundary disc pushed out of the box; before this fix LAMMPS stopped
+    with "Bond atoms missing"). The coupled scheme grows its fracture by at most 11 of its 42
+    beams in a step (the same packing)."""
+    out = os.path.join(str(tmp_path), "paper")
+    v = dict(vertical.SCHEMES["paper"], rstop=14)
+    with pytest.raises(RuntimeError) as e:
+        vertical.run_case(out, "high", WIDTH, 2, steps=80, extra=v)
+    assert "ERROR: Fix hfrac/" in str(e.value), str(e.value)[-2000:]
+    br = fracture.read_breaks(os.path.join(out, "breaks.txt"))
+    last = br[:, 0].max()
+    assert (br[:, 0] == last).sum() > (br[:, 0] < last).sum()
+    cb = fracture.read_breaks(os.path.join(small[0], "breaks.txt"))
+    per_step = np.unique(cb[:, 0], return_counts=True)[1]
+    assert per_step.max() < 0.5 * len(cb)
+
+
 def test_a_floor_below_every_pressure_changes_nothing(tmp_path):
     a, _ = scene(tmp_path, "no", cav="no", rstop=8)
     b, _ = scene(tmp_path, "low", cav=-1.0, rstop=8)

@@ -145,7 +145,10 @@ def analyse(out, case, width, seed, wall, par, np_=1, failed=None):
     st = fracture.read_steps(os.path.join(out, "steps.txt"))
     st = st[st[:, 0] > 0]
     prefix = os.path.join(out, "frames", "pores")
-    fsteps = fracture.frames(prefix)
+    # the frames up to the last step that finished (a run stopped by an error dumped its last
+    # step's pores at that step's start, before its breaks)
+    fsteps = [s for s in fracture.frames(prefix)
+              if fracture.Frame(prefix, s).time <= st[-1, 0] + 1e-9]
     last = fracture.Frame(prefix, fsteps[-1])
     res = {"case": case, "width": width, "seed": seed, "ranks": np_, "wall_s": wall,
            "inputs": par, "steps": int(len(st)), "time": float(st[-1, 0]),
@@ -178,7 +181,7 @@ def pictures(out, res, movie=False):
     w = res["width"]
     xy, r, bonds = fracture.read_data(os.path.join(out, "well.data"))
     prefix = os.path.join(out, "frames", "pores")
-    fsteps = fracture.frames(prefix)
+    fsteps = [s for s in fracture.frames(prefix) if s <= res["frame_step"]]
     last = fracture.Frame(prefix, fsteps[-1])
     c = 0.5 * w
 
