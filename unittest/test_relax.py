@@ -311,12 +311,11 @@ run 0
     assert "force or torque on atom" in err and "is not finite" in err, err
 
 
-def pulled_pair(tmp, F, box, cutoff):
+def pulled_pair(tmp, F, box):
     """Two bonded discs, the first held, the second pulled along x by F (k_n = 1)."""
     net = Network(np.array([[0.0, 0.0], [1.0, 0.0]]), np.full(2, 0.5), np.array([[0, 1]]), box)
     write_data(tmp / "pair.data", net)
     return header(tmp / "pair.data", bond_coeff="bond_coeff * kn 1.0 0 ratio 0.2") + f"""
-comm_modify cutoff {cutoff}
 group held id 1
 group free id 2
 fix pull free addforce {F} 0.0 0.0
@@ -328,16 +327,10 @@ run 0 post no
 def test_a_disc_pushed_out_of_the_box_stops_with_a_message(tmp):
     # the equilibrium lies at x = 1 + F / k_n = 4, beyond the box's side at 3: LAMMPS would lose
     # the disc and stop with "Bond atoms missing"
-    err = lammps_error(pulled_pair(tmp, 3.0, (-2, 3, -2, 2), 10.0), tmp)
+    err = lammps_error(pulled_pair(tmp, 3.0, (-2, 3, -2, 2)), tmp)
     assert "Fix hfrac/relax: atom 2 left the box" in err, err
-
-
-def test_a_beam_stretched_to_the_ghost_cutoff_stops_with_a_message(tmp):
-    # in a wide box the beam stretches towards 1 + 10 bond lengths, past the ghost cutoff of 3
-    err = lammps_error(pulled_pair(tmp, 10.0, (-2, 30, -2, 2), 3.0), tmp)
-    assert "Fix hfrac/relax: a beam of atom" in err and "beyond the communication cutoff 3" in err, err
-    # within the cutoff (an equilibrium at 1.5 with a cutoff of 3) the run goes through
-    run_lmp(pulled_pair(tmp, 0.5, (-2, 30, -2, 2), 3.0), tmp)
+    # within the box (the equilibrium at 1.5) the run goes through
+    run_lmp(pulled_pair(tmp, 0.5, (-2, 3, -2, 2)), tmp)
 
 
 def test_fix_needs_beam_bond_style(tmp):

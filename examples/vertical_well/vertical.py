@@ -148,7 +148,7 @@ def analyse(out, case, width, seed, wall, par, np_=1, failed=None):
     # the frames up to the last step that finished (a run stopped by an error dumped its last
     # step's pores at that step's start, before its breaks)
     fsteps = [s for s in fracture.frames(prefix)
-              if fracture.Frame(prefix, s).time <= st[-1, 0] + 1e-9]
+              if fracture.frame_time(prefix, s) <= st[-1, 0] + 1e-9]
     last = fracture.Frame(prefix, fsteps[-1])
     res = {"case": case, "width": width, "seed": seed, "ranks": np_, "wall_s": wall,
            "inputs": par, "steps": int(len(st)), "time": float(st[-1, 0]),

@@ -71,12 +71,17 @@ class Frame:
         P = np.loadtxt(f"{prefix}.{step}.pores", comments="#", ndmin=2)
         self.pores = P
         self.throats = np.loadtxt(f"{prefix}.{step}.throats", comments="#", ndmin=2)
-        with open(f"{prefix}.{step}.throats") as f:
-            head = f.readline().split()
-        self.time = float(head[head.index("time") + 1]) if "time" in head else float("nan")
+        self.time = frame_time(prefix, step)
 
     def broken(self):
         return self.throats[self.throats[:, 4] == 1]
+
+
+def frame_time(prefix, step):
+    """The time of a dump, from its header line (nan if it has none)."""
+    with open(f"{prefix}.{step}.throats") as f:
+        head = f.readline().split()
+    return float(head[head.index("time") + 1]) if "time" in head else float("nan")
 
 
 def frames(prefix):

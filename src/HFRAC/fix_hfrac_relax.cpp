@@ -617,21 +617,19 @@ void FixHFRACRelax::energy_force(int vflag, bool final)
 }
 
 /* ----------------------------------------------------------------------
-   Before atoms move between ranks: a disc outside a fixed side of the box would be lost
-   there, and a beam stretched to nearly the communication cutoff would lose its partner; LAMMPS
-   would then stop with "Bond atoms missing". Both happen only in a relaxation driven far out of
-   the network's range by loads it cannot carry (measured: the paper's staggered scheme in
-   examples/vertical_well on a 40 x 40 sample, a boundary disc pushed out of the box): stop with
-   a message that says so. The partners' positions are those of the last communication, one
-   step old: a beam close to the cutoff may be missed here (and LAMMPS stops as before), while
-   a margin would stop runs whose beams LAMMPS can still follow (its default cutoff is the
-   contact's cutoff plus the skin, about 1.3 bond lengths).
+   Before atoms move between ranks: a disc outside a fixed side of the box (boundary f) would be
+   lost there, and LAMMPS would stop with "Bond atoms missing". That happens only in a
+   relaxation driven far out of the network's range by loads it cannot carry (measured: the
+   paper's staggered scheme in examples/vertical_well, a boundary disc pushed out of the box):
+   stop with a message that says so. (A beam stretched beyond the ghost cutoff across two
+   ranks' subdomains also loses its partner; whether it does depends on the decomposition, and
+   LAMMPS's own message stays.)
 ------------------------------------------------------------------------- */
 
 void FixHFRACRelax::check_bounds()
 {
   double **x = atom->x;
-  tagint out = 0, outall;    // a disc outside a fixed side of the box (boundary f)
+  tagint out = 0, outall;
   for (int i = 0; i < atom->nlocal && !out; i++)
     for (int d = 0; d < domain->dimension; d++)
       if ((domain->boundary[d][0] == 1 && x[i][d] < domain->boxlo[d]) ||
@@ -643,30 +641,6 @@ void FixHFRACRelax::check_bounds()
                "Fix hfrac/relax: atom {} left the box at step {}: the loads on the network are "
                "more than it can carry (in a relaxation that has not converged)",
                outall, update->ntimestep);
-  double most = 0.0, all;    // the longest beam, and one of its discs
-  tagint who = 0, whoall;
-  for (int i = 0; i < atom->nlocal; i++)
-    for (int m = 0; m < atom->num_bond[i]; m++) {
-      const int j = atom->map(atom->bond_atom[i][m]);
-      if (j < 0 || atom->bond_type[i][m] <= 0) continue;
-      double d[3] = {x[j][0] - x[i][0], x[j][1] - x[i][1], 0.0};
-      domain->minimum_image(d);
-      const double len = std::sqrt(d[0] * d[0] + d[1] * d[1]);
-      if (len > most) {
-        most = len;
-        who = atom->tag[i];
-      }
-    }
-  MPI_Allreduce(&most, &all, 1, MPI_DOUBLE, MPI_MAX, world);
-  const double cut = comm->get_comm_cutoff();
-  if (all <= cut) return;
-  if (most < all) who = 0;
-  MPI_Allreduce(&who, &whoall, 1, MPI_LMP_TAGINT, MPI_MAX, world);
-  error->all(FLERR, Error::NOLASTLINE,
-             "Fix hfrac/relax: a beam of atom {} is stretched to {:.3g} bond lengths at step {}, "
-             "beyond the communication cutoff {:.3g}: the loads on the network are more than "
-             "it can carry (in a relaxation that has not converged)",
-             whoall, all / lscale, update->ntimestep, cut);
 }
 
 double FixHFRACRelax::residual()
