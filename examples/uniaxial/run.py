@@ -38,7 +38,7 @@ def run(args):
            "de": args.de, "steps": args.steps, "tol": args.tol, "method": args.method,
            "compress": args.compression, "out": args.out, "potdir": args.potdir,
            "pot": args.pot, "maxiter": args.maxiter, "rewind": args.rewind,
-           "unconverged": args.unconverged, "loose": args.loose}
+           "unconverged": args.unconverged, "loose": args.loose, "hold": args.hold}
     cmd = sum((["-var", k, str(v)] for k, v in var.items()), [])
     log = os.path.join(args.out, "log.lammps")
     t0 = time.perf_counter()
@@ -68,7 +68,7 @@ def analyse(args, wall):
            "pot": args.pot, "maxiter": args.maxiter, "rewind": args.rewind,
            "unconverged": args.unconverged, "unconverged_relaxations": unconverged(args.out),
            "first_unconverged_step": first_unconverged(s, args.tol),
-           "loose_max": args.loose, "loose_at_end": int(s[-1, 9]) if s.shape[1] > 9 else None,
+           "loose_max": args.loose, "hold": args.hold, "loose_at_end": int(s[-1, 9]) if s.shape[1] > 9 else None,
            "discs": discs(args.out)}
     with open(os.path.join(args.out, "uniaxial.json"), "w") as f:
         json.dump(res, f, indent=1)
@@ -182,6 +182,8 @@ def main(argv=None):
     ap.add_argument("--loose", type=float, default=0.1,
                     help="end once more than this fraction of the discs is in loose pieces "
                          "(held where they came loose; default 0.1)")
+    ap.add_argument("--hold", default="hold",
+                    help='loose pieces: hold (default) or "tether K" (fix hfrac/relax loose)')
     ap.add_argument("--np", type=int, default=1)
     ap.add_argument("--no-plots", action="store_true")
     ap.add_argument("--out", default=os.path.join(HERE, "out"))
