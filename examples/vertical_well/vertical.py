@@ -156,6 +156,9 @@ def analyse(out, case, width, seed, wall, par, np_=1, failed=None):
     if failed:
         res["failed"] = failed
     res.update(hrun.log_times(os.path.join(out, "log.lammps")))
+    if failed:    # the run stopped before its end-of-run lines: the log's are of its setup
+        res.update({k: None for k in ("loop_s", "relax_s", "flow_s", "coupling_solves",
+                                      "unconverged_relaxations")})
     res["broken"] = int(len(br))
     res["s_per_broken_beam"] = wall / max(len(br), 1)
     res["pattern"] = fracture.pattern(last, br, c)
