@@ -162,6 +162,7 @@ def analyse(out, case, width, seed, wall, par, np_=1, failed=None):
     res["broken"] = int(len(br))
     res["s_per_broken_beam"] = wall / max(len(br), 1)
     res["pattern"] = fracture.pattern(last, br, c)
+    res["pore_pressure_range"] = [float(last.pores[:, 2].min()), float(last.pores[:, 2].max())]
     res["history"] = [fracture.pattern(fracture.Frame(prefix, s), br, c) for s in fsteps]
     res["pressures"] = fracture.pressures(st)
     eff = fracture.efficiency(st, store=math.pi * RW * RW)
