@@ -68,7 +68,8 @@ def analyse(args, wall):
            "pot": args.pot, "maxiter": args.maxiter, "rewind": args.rewind,
            "unconverged": args.unconverged, "unconverged_relaxations": unconverged(args.out),
            "first_unconverged_step": first_unconverged(s, args.tol),
-           "loose_max": args.loose, "hold": args.hold, "loose_at_end": int(s[-1, 9]) if s.shape[1] > 9 else None,
+           "loose_max": args.loose, "hold": args.hold,
+           "loose_at_end": int(s[-1, 9]) if s.shape[1] > 9 else None,
            "discs": discs(args.out)}
     with open(os.path.join(args.out, "uniaxial.json"), "w") as f:
         json.dump(res, f, indent=1)

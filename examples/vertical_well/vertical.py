@@ -51,8 +51,8 @@ T_REACH = 40.0
 # default (flow and relaxation iterated to convergence within each step, a cavitation floor,
 # the pressure's force over each disc's dual cell); paper, the staggered scheme of the paper
 # (the flow solved once at the start of each step, no floor, eq. 10's force), dumped every
-# step: its runs end when a relaxation under its pressures stops above the tolerance, and the
-# last frame is the step before
+# step: most of its runs stop on an error (a relaxation above tol, a disc pushed out of the box,
+# the confinement), and are measured at their last finished step
 SCHEMES = {"coupled": {},
            "paper": {"couple": "no", "cav": "no", "force": "yes", "dump": 1}}
 
