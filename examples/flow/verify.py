@@ -176,7 +176,7 @@ run 1
 
 
 def balance(out, steps=60, np_=1, seed=3, name="balance", tol=1e-12, dt=1.0, timeout=None,
-            couple="1e-6 50"):
+            couple="1e-6 100"):
     """The fracturing wellbore of in.well (fracture storage on): injected - outflow = matrix +
     fracture storage in every step, relative to the largest term of the step: with the volume
     the solve accounts for (max_step_error, the linear residual) and with the fracture volume

@@ -86,7 +86,14 @@ static constexpr int MAX_REFINE = 50;
 // a node's secant compliance is updated only where its pressure moved by more than this
 // fraction of the largest pressure (else the quotient is rounding)
 static constexpr double SECANT_DP = 1e-9;
-static constexpr int MAX_BACK = 4;    // backtracking halvings of a coupling trial in a row
+static constexpr int MAX_BACK = 4;       // backtracking halvings of a coupling trial in a row
+static constexpr int DAMP_AFTER = 25;    // coupling solves before a sequence is damped
+// the damping of a stalled coupling sequence (relaxed): its range, and the fall of the merit
+// that ends a damped phase
+static constexpr double DAMP_MIN = 1e-2, DAMP_MAX = 1e6, DAMP_GAIN = 0.5;
+// and the damped solves after which a phase whose merit is not below DAMP_SLOW of its start ends
+static constexpr int DAMP_TRY = 8;
+static constexpr double DAMP_SLOW = 0.9;
 
 /* ---------------------------------------------------------------------- */
 
@@ -120,7 +127,7 @@ FixHFRACFlow::FixHFRACFlow(LAMMPS *_lmp, int narg, char **arg) :
   verify = 0;
   dump_every = 0;
   couple_tol = 1e-6;
-  couple_max = 50;
+  couple_max = 100;
   couple_newton = 1;
   newton_krylov = 0;
   newton_cut = 0;
@@ -1102,17 +1109,26 @@ bool FixHFRACFlow::relaxed(int k)
     return false;
   }
   const std::vector<double> p_prev = p, b_prev = aperture;
+  if (k == 0) damp = 0.0;
+  const double damp_used = damp;
   secant_ok = last_solve_relaxed;
+  damping = true;
   solve();
+  damping = false;
   secant_ok = false;
   last_solve_relaxed = true;
   step_couple++;
   ncouple++;
+  if (damp_used > 0.0) ndamped++;
   couple_most = std::max(couple_most, k + 1);
   double pscale = 0.0, dp = 0.0, bscale = 0.0, db = 0.0;
   for (int n = 0; n < nnodes; n++) {
     pscale = std::max(pscale, std::fabs(p[n]));
-    dp = std::max(dp, std::fabs(p[n] - p_prev[n]));
+    // damped, the change of the pressures as the next iterate takes them (on the floor): a
+    // node held at the floor is left below it by its pin's leak (about 1e-8 of the pressures),
+    // which the damping's factor below would make look large
+    const double pn = damp_used > 0.0 && cavitation ? std::max(p[n], p_cav) : p[n];
+    dp = std::max(dp, std::fabs(pn - p_prev[n]));
   }
   for (auto &bd : bnds) pscale = std::max(pscale, std::fabs(bd.value));
   for (int t = 0; t < nthroats; t++)
@@ -1128,26 +1144,74 @@ bool FixHFRACFlow::relaxed(int k)
                "Fix hfrac/flow: the coupling with the relaxation gave a non-finite change "
                "at step {}",
                update->ntimestep);
-  if (couple_change <= couple_tol) {
+  if (couple_change <= couple_tol && damp_used == 0.0) {
     couple_done = true;
     return dp > 0.0;    // relax once more under the last pressures (unless they are unchanged)
+  }
+  if (k + 1 >= couple_max) couple_error(k, dp, db);
+  const double merit = entry_merit;
+  if (k == 0) {
+    acc_valid = false;
+    nback = 0;
+  }
+  // Damping of a stalled sequence (pseudo-transient continuation). Where the Newton steps do
+  // not lower the merit (the backtracking spent) and after every DAMP_AFTER solves, each
+  // further solve gets an extra storage damp x the node's throat conductances x dt, centred on
+  // the pressures it starts from (folded into beta by solve; it drops out of a converged
+  // answer): the plain fixed point, held back where the throats dominate. damp follows the
+  // merit (switched evolution relaxation): from 1, times the ratio of the last two merits,
+  // within DAMP_MIN and DAMP_MAX. The phase ends once the merit is down by DAMP_GAIN, damp at
+  // DAMP_MIN, the change times (1 + damp) below tol, or DAMP_TRY damped solves lowered the
+  // merit by less than DAMP_SLOW; then an undamped solve, and Newton steps from it. The answer
+  // is accepted only from an undamped solve, by the test above. Measured on
+  // examples/vertical_well, half case on packing seed 3, step 61: the Newton steps held a node
+  // next to a void at the floor while every solve freed it (the linearised problem with the
+  // floor has no solution with non-negative voids there), the merit stayed at 4.8e-5 over 50
+  // solves and the run stopped; with the damping it runs to its stop radius. Without the
+  // DAMP_TRY test the KGD case of unittest/test_crack.py (seed 1, step 10) crept at a merit of
+  // 8.3e-5 over 44 damped solves, where the Newton steps alone converge in 18.
+  if (k == 0) damp_phase = false;
+  bool entered = false;
+  const bool stalled = acc_valid && merit > acc_merit && nback >= MAX_BACK;
+  if (!damp_phase && couple_newton && (stalled || (k + 1) % DAMP_AFTER == 0)) {
+    damp_phase = entered = true;
+    damp_ref = 1.0;
+    damp_merit = damp_start = merit;
+    damp_count = 0;
+  }
+  if (damp_phase && !entered && damp_used == 0.0) {
+    damp_phase = false;    // the undamped solve that ends a damped phase: Newton steps from here
+    acc_valid = false;
+  } else if (damp_phase) {
+    bool slow = false;    // DAMP_TRY damped solves lowered the merit by less than DAMP_SLOW
+    if (damp_used > 0.0) {
+      if (damp_merit > 0.0 && merit > 0.0)
+        damp_ref = std::min(std::max(damp_ref * merit / damp_merit, DAMP_MIN), DAMP_MAX);
+      if (damp_count++ == 0) damp_check = merit;
+      if (damp_count > DAMP_TRY) {
+        slow = merit > DAMP_SLOW * damp_check;
+        damp_check = merit;
+        damp_count = 1;
+      }
+    }
+    damp_merit = merit;
+    const bool done = damp_used > 0.0 &&
+        (merit < DAMP_GAIN * damp_start || damp_ref <= DAMP_MIN ||
+         couple_change * (1.0 + damp_used) <= couple_tol || slow);
+    damp = done ? 0.0 : damp_ref;
+    floor_pressures();
+    return true;
   }
   // Backtracking on the merit (the coupled residual at the state the relaxation reached): a
   // trial whose merit is above that of the last accepted state is replaced by one halfway
   // back to it (at most MAX_BACK times in a row). Measured on in.well, packing seed 3 at 4
   // times its injection rate: without it a crack that opens (its volume drawn from the matrix,
   // the pressure falls) and closes (the pressure rises again) cycles over four states.
-  const double merit = entry_merit;
-  if (k == 0) {
-    acc_valid = false;
-    nback = 0;
-  }
   if (acc_valid && merit > acc_merit && nback < MAX_BACK) {
     nback++;
     back_lambda *= 0.5;
     for (int n = 0; n < nnodes; n++) p[n] = acc_x[n] + back_lambda * trial_step[n];
     floor_pressures();
-    if (k + 1 >= couple_max) couple_error(k, dp, db);
     return true;
   }
   acc_valid = true;
@@ -1155,7 +1219,6 @@ bool FixHFRACFlow::relaxed(int k)
   acc_x = p_prev;
   nback = 0;
   back_lambda = 1.0;
-  if (k + 1 >= couple_max) couple_error(k, dp, db);
   if (couple_newton) {
     newton_step(p_prev);
     account();
@@ -1456,6 +1519,9 @@ void FixHFRACFlow::end_of_step()
       std::max({std::fabs(inj), std::fabs(out), std::fabs(dm), std::fabs(dv), 1e-300});
   geo_error = std::fabs(inj - out - dm - dv) / scale;
   vg_end = vg;
+  // the step's files: its last pressures with the geometry and the broken beams it ends with
+  // (written at the last solve before, a couple no run's frames missed the breaks of their step)
+  if (dump_every && update->ntimestep % dump_every == 0) write_dump();
 }
 
 // apertures of the broken throats, computed by the owner of the lower-tag disc
@@ -1608,6 +1674,26 @@ void FixHFRACFlow::solve()
   }
   vf_last = vf;
   p_used_last = p_used;
+  // the damping of a stalled coupling sequence (relaxed): an extra compliance centred on
+  // p_used, taken out again when the solve returns
+  std::vector<double> extra;
+  if (damping && damp > 0.0) {
+    extra.assign(nnodes, 0.0);
+    for (int t = 0; t < nthroats; t++) {
+      const Throat &th = throats[t];
+      if (th.b == NOFLOW) continue;
+      extra[th.a] += damp * T[t] * dt;
+      if (th.b >= 0) extra[th.b] += damp * T[t] * dt;
+    }
+    for (int n = 0; n < nnodes; n++) beta[n] += extra[n];
+  }
+  struct Undamp {
+    std::vector<double> &beta, &extra;
+    ~Undamp()
+    {
+      for (size_t n = 0; n < extra.size(); n++) beta[n] -= extra[n];
+    }
+  } undamp{beta, extra};
 
   std::vector<double> diag(nnodes), rhs(nnodes), Q(nnodes, 0.0);
   for (auto &s : sources) Q[s.node] += s.rate;
@@ -1832,7 +1918,6 @@ void FixHFRACFlow::solve()
   account();
   time_gather += MPI_Wtime() - t0;
   if (verify) verify_direct(diag, rhs);
-  if (dump_every && update->ntimestep % dump_every == 0) write_dump();
 }
 
 /* the step's volumes and boundary flows at the present pressures p: after a solve, and after
@@ -2137,11 +2222,11 @@ void FixHFRACFlow::post_run()
                    "retried with a new setup, {} solves left short of tol (worst residual "
                    "{:.3g}) in all; in this run {} coupling solves (at most {} in one "
                    "sequence, {} GMRES iterations in Newton steps, {} steps cut to the trust "
-                   "region, {} replaced by the fixed point); this run's wall "
+                   "region, {} replaced by the fixed point, {} damped); this run's wall "
                    "time in assembly {:.3f} s, AMG setup {:.3f} s, Krylov solve {:.3f} s, "
                    "gather and volumes {:.3f} s\n",
                    nsolve, nsetup, nrefine, nretry, nshort, worst_short, ncouple, couple_most,
-                   newton_krylov, newton_cut, newton_fixed, time_assemble, setup, solve,
+                   newton_krylov, newton_cut, newton_fixed, ndamped, time_assemble, setup, solve,
                    time_gather);
   if (cavitation && comm->me == 0) {
     int npin = 0;
@@ -2162,6 +2247,7 @@ void FixHFRACFlow::post_run()
   newton_cut = 0;
   newton_fixed = 0;
   newton_floor = 0;
+  ndamped = 0;
 }
 
 double FixHFRACFlow::compute_vector(int n)

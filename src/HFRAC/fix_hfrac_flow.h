@@ -130,6 +130,12 @@ class FixHFRACFlow : public Fix, public HFRAC_NS::RelaxListener {
   bool acc_valid = false;
   int nback = 0;
   std::vector<double> acc_x, trial_step;
+  // damping of a stalled sequence (relaxed): of the next solve, its reference, the last merit
+  double damp = 0.0, damp_ref = 0.0, damp_merit = 0.0, damp_start = 0.0, damp_check = 0.0;
+  bool damp_phase = false;    // in a damped phase
+  int damp_count = 0;         // its damped solves
+  bool damping = false;       // solve() is called by relaxed
+  bigint ndamped = 0;         // damped coupling solves in this run
   void couple_error(int k, double dp, double db);
   int step_couple;     // coupling solves in this step
   bigint ncouple;      // and in the run
