@@ -86,8 +86,7 @@ static constexpr int MAX_REFINE = 50;
 // a node's secant compliance is updated only where its pressure moved by more than this
 // fraction of the largest pressure (else the quotient is rounding)
 static constexpr double SECANT_DP = 1e-9;
-static constexpr int MAX_BACK = 4;       // backtracking halvings of a coupling trial in a row
-static constexpr int DAMP_AFTER = 25;    // coupling solves before a sequence is damped
+static constexpr int MAX_BACK = 4;    // backtracking halvings of a coupling trial in a row
 // the damping of a stalled coupling sequence (relaxed): its range, and the fall of the merit
 // that ends a damped phase
 static constexpr double DAMP_MIN = 1e-2, DAMP_MAX = 1e6, DAMP_GAIN = 0.5;
@@ -1154,26 +1153,39 @@ bool FixHFRACFlow::relaxed(int k)
     acc_valid = false;
     nback = 0;
   }
-  // Damping of a stalled sequence (pseudo-transient continuation). Where the Newton steps do
-  // not lower the merit (the backtracking spent) and after every DAMP_AFTER solves, each
-  // further solve gets an extra storage damp x the node's throat conductances x dt, centred on
-  // the pressures it starts from (folded into beta by solve; it drops out of a converged
-  // answer): the plain fixed point, held back where the throats dominate. damp follows the
-  // merit (switched evolution relaxation): from 1, times the ratio of the last two merits,
-  // within DAMP_MIN and DAMP_MAX. The phase ends once the merit is down by DAMP_GAIN, damp at
-  // DAMP_MIN, the change times (1 + damp) below tol, or DAMP_TRY damped solves lowered the
-  // merit by less than DAMP_SLOW; then an undamped solve, and Newton steps from it. The answer
-  // is accepted only from an undamped solve, by the test above. Measured on
-  // examples/vertical_well, half case on packing seed 3, step 61: the Newton steps held a node
-  // next to a void at the floor while every solve freed it (the linearised problem with the
-  // floor has no solution with non-negative voids there), the merit stayed at 4.8e-5 over 50
-  // solves and the run stopped; with the damping it runs to its stop radius. Without the
-  // DAMP_TRY test the KGD case of unittest/test_crack.py (seed 1, step 10) crept at a merit of
-  // 8.3e-5 over 44 damped solves, where the Newton steps alone converge in 18.
-  if (k == 0) damp_phase = false;
+  // Damping of a stalled sequence (pseudo-transient continuation), in the second half of
+  // maxiter only (the sequence then starts again from the pressures it entered with). Where
+  // the Newton steps do not lower the merit (the backtracking spent), each further solve gets
+  // an extra storage damp x the node's throat conductances x dt, centred on the pressures it
+  // starts from (folded into beta by solve; it drops out of a converged answer): the plain
+  // fixed point, held back where the throats dominate. damp follows the merit (switched
+  // evolution relaxation): from 1, times the ratio of the last two merits, within DAMP_MIN and
+  // DAMP_MAX. The phase ends once the merit is down by DAMP_GAIN, damp at DAMP_MIN, the change
+  // times (1 + damp) below tol, or DAMP_TRY damped solves lowered the merit by less than
+  // DAMP_SLOW; then an undamped solve, and Newton steps from it. The answer is accepted only
+  // from an undamped solve, by the test above. Measured on examples/vertical_well: the high
+  // case with the calibrated beams (packing seed 1) stopped at step 87 and runs through now.
+  // Damped from the first stall, the half case on packing seed 3 ran through on some paths
+  // and the low-viscosity case on packing seed 1 stopped at step 44 (its Newton steps alone
+  // converge in 42 solves); without the DAMP_TRY test the KGD case of unittest/test_crack.py
+  // (seed 1, step 10) crept at a merit of 8.3e-5 over 44 damped solves (Newton alone: 18).
+  if (k == 0) {
+    damp_phase = false;
+    seq_x0 = p_prev;
+  }
+  // the second half of maxiter: the sequence starts again from the pressures it entered with,
+  // and may now be damped
+  const int second = couple_newton ? couple_max / 2 : couple_max;
+  if (k + 1 == second) {
+    p = seq_x0;
+    damp_phase = acc_valid = false;
+    nback = 0;
+    damp = 0.0;
+    return true;
+  }
   bool entered = false;
   const bool stalled = acc_valid && merit > acc_merit && nback >= MAX_BACK;
-  if (!damp_phase && couple_newton && (stalled || (k + 1) % DAMP_AFTER == 0)) {
+  if (!damp_phase && couple_newton && stalled && k + 1 > second) {
     damp_phase = entered = true;
     damp_ref = 1.0;
     damp_merit = damp_start = merit;

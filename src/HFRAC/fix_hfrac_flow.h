@@ -129,7 +129,7 @@ class FixHFRACFlow : public Fix, public HFRAC_NS::RelaxListener {
   double entry_merit = 0.0, acc_merit = 0.0, back_lambda = 1.0;
   bool acc_valid = false;
   int nback = 0;
-  std::vector<double> acc_x, trial_step;
+  std::vector<double> acc_x, trial_step, seq_x0;
   // damping of a stalled sequence (relaxed): of the next solve, its reference, the last merit
   double damp = 0.0, damp_ref = 0.0, damp_merit = 0.0, damp_start = 0.0, damp_check = 0.0;
   bool damp_phase = false;    // in a damped phase
