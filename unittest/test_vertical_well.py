@@ -221,3 +221,20 @@ def test_the_coupling_converges_where_a_void_fills_next_to_a_free_node(tmp_path)
     with open(os.path.join(out, "log.lammps")) as f:
         cand = re.findall(r"(\d+) candidates of the floor in Newton steps", f.read())
     assert int(cand[-1]) > 0    # the step with the floor was taken
+
+
+def test_a_stalled_coupling_starts_again_and_converges(tmp_path):
+    """The high case with the calibrated beams on the 100 x 100 packing seed 1 stopped at step 87
+    with the coupling error: the Newton steps of a sequence stalled for all of its 50 solves.
+    In the second half of maxiter it starts again from its entry pressures (and may be damped,
+    doc: Coupling) and converges, in 58 solves; to step 90 here (about 80 s)."""
+    out = os.path.join(str(tmp_path), "cal_s1")
+    vertical.run_case(out, "high", 100.0, 1, steps=90, extra={"pot": "huang2013_calibrated"})
+    st = fracture.read_steps(os.path.join(out, "steps.txt"))
+    assert st[-1, 0] == pytest.approx(90 * 0.5)
+    inj, stored, frac = st[:, 2], st[:, 3], st[:, 4]
+    assert np.max(np.abs(inj - stored - frac)) <= 1e-9 * inj.max()
+    with open(os.path.join(out, "log.lammps")) as f:
+        log = f.read()
+    most = [int(v) for v in re.findall(r"at most (\d+) in one sequence", log)]
+    assert max(most) > 50    # the second half of maxiter was used
