@@ -90,7 +90,8 @@ static constexpr int MAX_BACK = 4;    // backtracking halvings of a coupling tri
 // the damping of a stalled coupling sequence (relaxed): its range, and the fall of the merit
 // that ends a damped phase
 static constexpr double DAMP_MIN = 1e-2, DAMP_MAX = 1e6, DAMP_GAIN = 0.5;
-// and the damped solves after which a phase whose merit is not below DAMP_SLOW of its start ends
+// and the damped solves after which a phase ends if they did not lower the merit below DAMP_SLOW
+// of its value before them
 static constexpr int DAMP_TRY = 8;
 static constexpr double DAMP_SLOW = 0.9;
 
@@ -1150,8 +1151,9 @@ bool FixHFRACFlow::relaxed(int k)
   if (k + 1 >= couple_max) couple_error(k, dp, db);
   const double merit = entry_merit;
   if (k == 0) {
-    acc_valid = false;
+    acc_valid = damp_phase = false;
     nback = 0;
+    seq_x0 = p_prev;
   }
   // Damping of a stalled sequence (pseudo-transient continuation), in the second half of
   // maxiter only (the sequence then starts again from the pressures it entered with). Where
@@ -1163,16 +1165,14 @@ bool FixHFRACFlow::relaxed(int k)
   // DAMP_MAX. The phase ends once the merit is down by DAMP_GAIN, damp at DAMP_MIN, the change
   // times (1 + damp) below tol, or DAMP_TRY damped solves lowered the merit by less than
   // DAMP_SLOW; then an undamped solve, and Newton steps from it. The answer is accepted only
-  // from an undamped solve, by the test above. Measured on examples/vertical_well: the high
-  // case with the calibrated beams (packing seed 1) stopped at step 87 and runs through now.
-  // Damped from the first stall, the half case on packing seed 3 ran through on some paths
-  // and the low-viscosity case on packing seed 1 stopped at step 44 (its Newton steps alone
-  // converge in 42 solves); without the DAMP_TRY test the KGD case of unittest/test_crack.py
-  // (seed 1, step 10) crept at a merit of 8.3e-5 over 44 damped solves (Newton alone: 18).
-  if (k == 0) {
-    damp_phase = false;
-    seq_x0 = p_prev;
-  }
+  // from an undamped solve, by the test above. Measured: the KGD case of examples/crack at
+  // 240 x 240 stopped at step 16 and runs through with the damping (17 damped solves), not
+  // without it; the vertical well's high case with the calibrated beams (packing seed 1)
+  // stopped at step 87 and runs through by the new start alone. Damped from the first stall
+  // instead, the low-viscosity case on packing seed 1 stopped at step 44 (its Newton steps
+  // alone converge in 42 solves); without the DAMP_TRY test the KGD case of
+  // unittest/test_crack.py (seed 1, step 10) crept at a merit of 8.3e-5 over 44 damped solves
+  // (Newton alone: 18).
   // the second half of maxiter: the sequence starts again from the pressures it entered with,
   // and may now be damped
   const int second = couple_newton ? couple_max / 2 : couple_max;
