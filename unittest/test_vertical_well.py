@@ -238,3 +238,28 @@ def test_a_stalled_coupling_starts_again_and_converges(tmp_path):
         log = f.read()
     most = [int(v) for v in re.findall(r"at most (\d+) in one sequence", log)]
     assert max(most) > 50    # the second half of maxiter was used
+
+
+def test_a_cut_step_gives_the_answer_of_the_whole_step(small, tmp_path):
+    """A sequence that does not converge in maxiter solves starts again over half its time
+    (step cutting, doc: Coupling). Forced here with couple maxiter 12, where the small scene
+    needs up to 16 solves in a sequence: its cut steps must give the uncut run's answer to well
+    within the time discretisation error (at dt/2 the wellbore pressure moves by about 3 % and
+    the broken beams by up to 5), with the fluid balance exact and the time of each step kept."""
+    ref_out, _ = small
+    out, _ = scene(tmp_path, "cut", couple="1e-6 12")
+    with open(os.path.join(out, "log.lammps")) as f:
+        log = f.read()
+    assert int(re.findall(r"(\d+) step cuts", log)[-1]) > 0
+    assert max(int(v) for v in re.findall(r"at most (\d+) in one sequence", log)) <= 12
+    ref = fracture.read_steps(os.path.join(ref_out, "steps.txt"))
+    st = fracture.read_steps(os.path.join(out, "steps.txt"))
+    assert len(st) == len(ref)
+    assert np.array_equal(st[:, 0], ref[:, 0])    # each step ends at its own time
+    inj, stored, frac = st[:, 2], st[:, 3], st[:, 4]
+    assert np.max(np.abs(inj - stored - frac)) <= 1e-9 * inj.max()
+    assert np.allclose(inj, ref[:, 2], rtol=1e-12)    # the step's injection, whatever the cuts
+    # well within the dt/2 differences (measured: 0.3 %; the cut run whose later sequences of a
+    # step integrated only its last sub-step differed by 4 % and by 2 beams)
+    assert np.max(np.abs(st[:, 1] - ref[:, 1])) <= 0.01 * ref[:, 1].max()
+    assert np.max(np.abs(st[:, 5] - ref[:, 5])) <= 1

@@ -392,6 +392,7 @@ void FixHFRACFlow::setup(int vflag)
   }
   if ((int) beta.size() != nnodes) beta.assign(nnodes, 0.0);
   predicted = false;
+  dt_flow = update->dt;
   post_force(vflag);
 }
 
@@ -400,9 +401,15 @@ void FixHFRACFlow::pre_force(int)
   // a new time step starts from the state the last one ended in
   p_start = p;
   vf_start = vf_acc;
-  tot_start = tot;
+  tot_start = tot_step = tot;
   lag_start = lag;
   time_start = time;
+  p_step = p;
+  vf_step = vf_acc;
+  lag_step = lag;
+  dt_flow = dt_cut = update->dt;
+  t_end = time + dt_flow;
+  step_cuts = 0;
   step_open = true;
   step_couple = 0;
   last_solve_relaxed = couple_done = false;
@@ -1101,6 +1108,10 @@ void FixHFRACFlow::beam_removed(tagint lo, tagint hi)
    4-7 (24 on seed 7), the same broken beams; seed 10 stops at step 26 (see the doc).
 ------------------------------------------------------------------------- */
 
+// step cutting: at most this many halvings of a step, and the rounding of its end
+static constexpr int MAX_CUTS = 6;
+static constexpr double SUBSTEP_EPS = 1e-9;
+
 bool FixHFRACFlow::relaxed(int k)
 {
   if (couple_tol <= 0.0 || !built || !step_open) return false;
@@ -1109,6 +1120,21 @@ bool FixHFRACFlow::relaxed(int k)
     return false;
   }
   const std::vector<double> p_prev = p, b_prev = aperture;
+  if (k == 0) {
+    seq_k0 = 0;
+    // a sequence after a break in a cut step integrates the whole step again, in sub-steps
+    // of the cut length (its fracture volume gets the step's time to fill, as without a cut)
+    if (step_cuts > 0 && time_start > t_end - update->dt + SUBSTEP_EPS * update->dt) {
+      p_start = p_step;
+      vf_start = vf_step;
+      lag_start = lag_step;
+      tot_start = tot_step;
+      time_start = t_end - update->dt;
+      dt_flow = dt_cut;
+    }
+  }
+  const int k_all = k;
+  k -= seq_k0;    // the solves of the present sequence (of this sub-step; see the cut below)
   if (k == 0) damp = 0.0;
   const double damp_used = damp;
   secant_ok = last_solve_relaxed;
@@ -1145,10 +1171,36 @@ bool FixHFRACFlow::relaxed(int k)
                "at step {}",
                update->ntimestep);
   if (couple_change <= couple_tol && damp_used == 0.0) {
+    if (t_end - time > SUBSTEP_EPS * update->dt) {
+      // a sub-step of a cut step converged: the next starts from its end, at most as long
+      p_start = p;
+      vf_start = vf_acc;
+      tot_start = tot;
+      lag_start = lag;
+      time_start = time;
+      dt_flow = std::min(dt_flow, t_end - time_start);
+      seq_k0 = k_all + 1;
+      return true;    // relax under these pressures, then the next sub-step's first solve
+    }
     couple_done = true;
     return dp > 0.0;    // relax once more under the last pressures (unless they are unchanged)
   }
-  if (k + 1 >= couple_max) couple_error(k, dp, db);
+  if (k + 1 >= couple_max) {
+    // Step cutting: a sequence that has not converged in maxiter solves starts again from the
+    // pressures it entered with, over half its time (the rest of the step follows in further
+    // sub-steps of that length), at most MAX_CUTS times per step. See doc: Coupling.
+    if (step_cuts >= MAX_CUTS) couple_error(k, dp, db);
+    step_cuts++;
+    ncuts++;
+    dt_flow *= 0.5;
+    dt_cut = dt_flow;
+    p = seq_x0;
+    damp = 0.0;
+    damp_phase = acc_valid = false;
+    nback = 0;
+    seq_k0 = k_all + 1;
+    return true;
+  }
   const double merit = entry_merit;
   if (k == 0) {
     acc_valid = damp_phase = false;
@@ -1245,9 +1297,10 @@ void FixHFRACFlow::couple_error(int k, double dp, double db)
   error->all(FLERR,
              "Fix hfrac/flow: the coupling with the relaxation did not converge at step {}: "
              "after {} solves the pressures changed by {:.3g} and the apertures by {:.3g} of "
-             "their largest values (couple tol {:.3g}; below about fix hfrac/relax's tol the "
-             "changes stop falling; see doc: Coupling)",
-             update->ntimestep, k + 1, dp, db, couple_tol);
+             "their largest values (couple tol {:.3g}; the step cut {} times, to {:.3g} of "
+             "its dt; below about fix hfrac/relax's tol the changes stop falling; see doc: "
+             "Coupling)",
+             update->ntimestep, k + 1, dp, db, couple_tol, step_cuts, dt_flow / update->dt);
 }
 
 /* ----------------------------------------------------------------------
@@ -1276,7 +1329,7 @@ void FixHFRACFlow::newton_step(const std::vector<double> &x)
   for (auto &ifix : modify->get_fix_list())
     if ((relaxer = dynamic_cast<HFRAC_NS::Relaxer *>(ifix))) break;
   if (!relaxer || !forceflag) return;
-  const double dt = update->dt;
+  const double dt = dt_flow;
   const tagint ntag = sample_ptr.size() - 2;
 
   // A^-1 w, A the scaled matrix of the last solve
@@ -1525,8 +1578,8 @@ void FixHFRACFlow::end_of_step()
   double vg = 0.0;
   for (double v : vf) vg += v;
   for (double l : lag) vg -= l;
-  const double inj = tot.injected - tot_start.injected, out = tot.outflow - tot_start.outflow,
-               dm = tot.matrix - tot_start.matrix, dv = vg - vg_end;
+  const double inj = tot.injected - tot_step.injected, out = tot.outflow - tot_step.outflow,
+               dm = tot.matrix - tot_step.matrix, dv = vg - vg_end;
   const double scale =
       std::max({std::fabs(inj), std::fabs(out), std::fabs(dm), std::fabs(dv), 1e-300});
   geo_error = std::fabs(inj - out - dm - dv) / scale;
@@ -1636,7 +1689,7 @@ static constexpr int MAX_CAV = 50;
 
 int FixHFRACFlow::cavitation_update(const std::vector<double> &tdiag)
 {
-  const double dt = update->dt;
+  const double dt = dt_flow;
   double pscale = std::fabs(p_cav);
   for (int n = 0; n < nnodes; n++) pscale = std::max(pscale, std::fabs(p[n]));
   // a node is pinned, or freed, once it is beyond the floor by more than the solve's
@@ -1659,7 +1712,7 @@ int FixHFRACFlow::cavitation_update(const std::vector<double> &tdiag)
 
 void FixHFRACFlow::solve()
 {
-  const double dt = update->dt;
+  const double dt = dt_flow;
   time = time_start + dt;
   double t0 = MPI_Wtime();
   update_apertures();
@@ -1936,7 +1989,7 @@ void FixHFRACFlow::solve()
    a Newton step of the coupling has moved p away from the solve's */
 void FixHFRACFlow::account()
 {
-  const double dt = update->dt;
+  const double dt = dt_flow;
   for (auto &bd : bnds) {
     bd.flow = bd.fixed ? 0.0 : bd.value;
     if (!bd.fixed) bd.pressure = p[bd.node];
@@ -1993,7 +2046,7 @@ void FixHFRACFlow::gather_pressures(const std::vector<double> &y, const std::vec
 void FixHFRACFlow::exact_residual(const std::vector<double> &T, const std::vector<double> &src,
                                   std::vector<double> &r, bool with_pins) const
 {
-  const double dt = update->dt;
+  const double dt = dt_flow;
   for (int n = 0; n < nnodes; n++)
     r[n] = (storage0[n] * (p_start[n] - p[n]) + beta[n] * (p_used[n] - p[n]) +
             (with_pins ? pin[n] * (p_cav - p[n]) : 0.0)) /
@@ -2058,7 +2111,7 @@ double FixHFRACFlow::coarse_correction(const std::vector<double> &T, const std::
   // seed 9 (unconverged continue), the same pressures to 1e-11.
   // z[n]: the (cluster, value) pairs of node n; 1 on the cluster's own nodes.
   static constexpr int SWEEPS = 2;
-  const double dt = update->dt;
+  const double dt = dt_flow;
   std::vector<std::vector<std::pair<int, double>>> z(nnodes);
   for (int n = 0; n < nnodes; n++)
     if (cl[n] >= 0) z[n].emplace_back(cl[n], 1.0);
@@ -2234,12 +2287,13 @@ void FixHFRACFlow::post_run()
                    "retried with a new setup, {} solves left short of tol (worst residual "
                    "{:.3g}) in all; in this run {} coupling solves (at most {} in one "
                    "sequence, {} GMRES iterations in Newton steps, {} steps cut to the trust "
-                   "region, {} replaced by the fixed point, {} damped); this run's wall "
+                   "region, {} replaced by the fixed point, {} damped, {} step cuts); this "
+                   "run's wall "
                    "time in assembly {:.3f} s, AMG setup {:.3f} s, Krylov solve {:.3f} s, "
                    "gather and volumes {:.3f} s\n",
                    nsolve, nsetup, nrefine, nretry, nshort, worst_short, ncouple, couple_most,
-                   newton_krylov, newton_cut, newton_fixed, ndamped, time_assemble, setup, solve,
-                   time_gather);
+                   newton_krylov, newton_cut, newton_fixed, ndamped, ncuts, time_assemble, setup,
+                   solve, time_gather);
   if (cavitation && comm->me == 0) {
     int npin = 0;
     double vol = 0.0;
@@ -2260,6 +2314,7 @@ void FixHFRACFlow::post_run()
   newton_fixed = 0;
   newton_floor = 0;
   ndamped = 0;
+  ncuts = 0;
 }
 
 double FixHFRACFlow::compute_vector(int n)

@@ -136,6 +136,13 @@ class FixHFRACFlow : public Fix, public HFRAC_NS::RelaxListener {
   int damp_count = 0;         // its damped solves
   bool damping = false;       // solve() is called by relaxed
   bigint ndamped = 0;         // damped coupling solves in this run
+  // step cutting (relaxed): the flow's present sub-step, the sub-steps' length in this step,
+  // the end of the step, the solve count at which the present sequence began, the cuts of
+  // this step and of the run
+  double dt_flow = 0.0, dt_cut = 0.0, t_end = 0.0;
+  int seq_k0 = 0, step_cuts = 0;
+  std::vector<double> p_step, vf_step, lag_step;    // the state at the start of the step
+  bigint ncuts = 0;
   void couple_error(int k, double dp, double db);
   int step_couple;     // coupling solves in this step
   bigint ncouple;      // and in the run
@@ -147,7 +154,7 @@ class FixHFRACFlow : public Fix, public HFRAC_NS::RelaxListener {
   bool have_vf;                      // fracture volumes of the present state known
   struct Totals {
     double injected, outflow, matrix, fracture;
-  } tot, tot_start;
+  } tot, tot_start, tot_step;    // the run's, at the start of the sub-step, of the step
   double step_error, last_relres;
   int last_iter, nsetup, changed_since_setup, setup_iter, nsolve;
   bool step_open;
