@@ -1,7 +1,7 @@
-"""The perforated horizontal wellbore (examples/horizontal_well) up to its breakdown: the cased
-slot holds the confinement, the wellbore starts at its start pressure and fills at the rate over
-its storage, and the first beams break at the perforations at a pressure set by the stresses and
-the rock's strength."""
+"""The perforated horizontal wellbore (examples/horizontal_well) up to its breakdown: the
+perforations hold the confinement, the wellbore starts at its start pressure and fills at the
+rate over its storage, and the first beams break at the perforations at a pressure set by the
+stresses and the rock's strength."""
 import os
 import sys
 
@@ -34,19 +34,17 @@ def test_wellbore_starts_at_its_pressure_and_fills_at_the_rate(breakdown):
     assert np.allclose(quiet[:, 1], expected, rtol=1e-9)
 
 
-def test_the_cased_slot_holds_and_breakdown_is_at_the_perforations(breakdown):
+def test_the_perforations_hold_and_breakdown_is_at_them(breakdown):
     out, par = breakdown
     br = fracture.read_breaks(os.path.join(out, "breaks.txt"))
     assert len(br) > 0
-    # nothing breaks in the setup under the confinement (without the casing and the start
-    # pressure the slot's ends crushed there)
+    # nothing breaks in the setup under the confinement
     assert br[:, 0].min() > 0
     # the first beams break next to a perforation (within its width and one bond of its
-    # walls), at or above the casing
+    # walls)
     first = br[br[:, 0] == br[:, 0].min()]
     dx = np.abs(first[:, 4][:, None] - np.array(horizontal.PERFS)[None, :]).min(axis=1)
     assert np.all(dx < 2.0)
-    assert np.all(first[:, 5] > horizontal.RW)
     # breakdown takes the rock's strength (the lattice's tensile strength T is 1.5e-3 to
     # 2.2e-3, examples/uniaxial) on top of the horizontal stress the perforations open against:
     # above sxx + 1e-3 (less than T for the concentration at a perforation's end), and below the

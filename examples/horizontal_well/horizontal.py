@@ -31,10 +31,12 @@ INPUT = os.path.join(HERE, "in.horizontal")
 ROCK = {"E0": 60e9, "ct": 1e-9, "k0": 1e-19, "mu": 0.8}
 LAMBDA = 1e-10
 S_V_PA = 80e6
-# the sample (upper half): W x H, the stage from X0 to X1, the half wellbore's height RW, six
-# perforations of width 1 reaching HP above the axis
+# the sample (upper half): W x H, the stage from X0 to X1, the half wellbore's height RW (its
+# storage only: the cased wellbore is intact rock in the packing), six perforations of width 1
+# from the axis to HP above it, the mirror line held in x at XA
 W, H = 100.0, 50.0
 X0, X1, RW, HP = 20.0, 80.0, 1.5, 5.5
+XA = 10.0
 PERFS = [25.0, 35.0, 45.0, 55.0, 65.0, 75.0]
 # the rate for K_m = 0.5 (per wing: each perforation's crack is one wing of a KGD, fed by a sixth
 # of the rate) with the M vertex of one such crack reaching 0.7 H at T_REACH
@@ -73,13 +75,12 @@ def run(out, seed, np_=1, steps=400, dt=0.5, progress=False, K_m=K_M):
     os.makedirs(os.path.join(out, "frames"), exist_ok=True)
     data = os.path.join(out, "hwell.data")
     if not os.path.exists(data):
-        holes = [("rect", X0, -1.0, X1, RW)] + [("rect", x - 0.5, RW - 0.1, x + 0.5, HP)
-                                                 for x in PERFS]
+        holes = [("rect", x - 0.5, -1.0, x + 0.5, HP) for x in PERFS]
         net = packing.pack(W, H, seed=seed, holes=holes)
         write_data(data, net)
         packing.write_triangles(data + ".triangles", net)
     par = inputs(K_m)
-    v = {"data": "hwell.data", "width": W, "height": H, "x0": X0, "x1": X1, "rw": RW, "hp": HP,
+    v = {"data": "hwell.data", "width": W, "height": H, "x0": X0, "x1": X1, "hp": HP, "xa": XA,
          "q": par["q"], "wstore": wellbore_area(), "lam": par["lam"], "km": par["km"],
          "aperture": vertical.APERTURE, "fstore": par["fstore"], "sxx": par["sxx"],
          "syy": par["syy"], "pw0": par["sxx"], "dt": dt, "steps": steps, "ystop": 0.7 * H,
@@ -147,6 +148,14 @@ def analyse(out, seed, wall, par, stopped=None):
     return res
 
 
+def draw_wellbore(ax):
+    """The stage on the axis and its perforations."""
+    from matplotlib.patches import Rectangle
+    ax.plot([X0, X1], [0.0, 0.0], "k-", lw=4)
+    for x in PERFS:
+        ax.add_patch(Rectangle((x - 0.5, 0.0), 1.0, HP, color="k"))
+
+
 def pictures(out, res, movie=False):
     import matplotlib
     matplotlib.use("Agg")
@@ -160,9 +169,7 @@ def pictures(out, res, movie=False):
     for ax, s in zip(axs, picks):
         fr = fracture.Frame(prefix, s)
         lc = fracture.draw(fr, xy, ax, colour="pressure", cmap="plasma")
-        ax.add_patch(plt.Rectangle((X0, 0), X1 - X0, RW, color="k"))
-        for x in PERFS:
-            ax.add_patch(plt.Rectangle((x - 0.5, RW), 1.0, HP - RW, color="k"))
+        draw_wellbore(ax)
         ax.set_xlim(0, W)
         ax.set_ylim(0, H)
         ax.set_aspect("equal")
@@ -193,7 +200,7 @@ def pictures(out, res, movie=False):
         fig, ax = plt.subplots(figsize=(8, 4.4))
         lc = fracture.draw(fr, xy, ax, colour="pressure", cmap="plasma")
         lc.set_clim(0.0, max(res["pressures"]["max"], 1e-12))
-        ax.add_patch(plt.Rectangle((X0, 0), X1 - X0, RW, color="k"))
+        draw_wellbore(ax)
         ax.set_xlim(0, W)
         ax.set_ylim(0, H)
         ax.set_aspect("equal")
