@@ -245,7 +245,8 @@ def test_a_cut_step_gives_the_answer_of_the_whole_step(small, tmp_path):
     (step cutting, doc: Coupling). Forced here with couple maxiter 12, where the small scene
     needs up to 16 solves in a sequence: its cut steps must give the uncut run's answer to well
     within the time discretisation error (at dt/2 the wellbore pressure moves by about 3 % and
-    the broken beams by up to 5), with the fluid balance exact and the time of each step kept."""
+    the broken beams by up to 5), with the fluid balance exact and the time of each step kept,
+    and the same on two ranks."""
     ref_out, _ = small
     out, _ = scene(tmp_path, "cut", couple="1e-6 12")
     with open(os.path.join(out, "log.lammps")) as f:
@@ -263,3 +264,9 @@ def test_a_cut_step_gives_the_answer_of_the_whole_step(small, tmp_path):
     # step integrated only its last sub-step differed by 4 % and by 2 beams)
     assert np.max(np.abs(st[:, 1] - ref[:, 1])) <= 0.01 * ref[:, 1].max()
     assert np.max(np.abs(st[:, 5] - ref[:, 5])) <= 1
+    # on two ranks the rounding of the sums over ranks moves where sequences end next to maxiter
+    # (measured: 2 cuts instead of 5); the same beams break in the same order
+    two, _ = scene(tmp_path, "cut_np2", np_=2, couple="1e-6 12")
+    b1 = fracture.read_breaks(os.path.join(out, "breaks.txt"))
+    b2 = fracture.read_breaks(os.path.join(two, "breaks.txt"))
+    assert len(b1) == len(b2) and np.array_equal(b1[:, :3], b2[:, :3])
