@@ -396,14 +396,21 @@ void FixHFRACFlow::setup(int vflag)
   post_force(vflag);
 }
 
+// the (sub-)step that the next solves integrate starts from the present state
+void FixHFRACFlow::start_here()
+{
+  p_start = p;
+  vf_start = vf_acc;
+  tot_start = tot;
+  lag_start = lag;
+  time_start = time;
+}
+
 void FixHFRACFlow::pre_force(int)
 {
   // a new time step starts from the state the last one ended in
-  p_start = p;
-  vf_start = vf_acc;
-  tot_start = tot_step = tot;
-  lag_start = lag;
-  time_start = time;
+  start_here();
+  tot_step = tot;
   p_step = p;
   vf_step = vf_acc;
   lag_step = lag;
@@ -1173,11 +1180,7 @@ bool FixHFRACFlow::relaxed(int k)
   if (couple_change <= couple_tol && damp_used == 0.0) {
     if (t_end - time > SUBSTEP_EPS * update->dt) {
       // a sub-step of a cut step converged: the next starts from its end, at most as long
-      p_start = p;
-      vf_start = vf_acc;
-      tot_start = tot;
-      lag_start = lag;
-      time_start = time;
+      start_here();
       dt_flow = std::min(dt_flow, t_end - time_start);
       seq_k0 = k_all + 1;
       return true;    // relax under these pressures, then the next sub-step's first solve

@@ -142,6 +142,7 @@ class FixHFRACFlow : public Fix, public HFRAC_NS::RelaxListener {
   double dt_flow = 0.0, dt_cut = 0.0, t_end = 0.0;
   int seq_k0 = 0, step_cuts = 0;
   std::vector<double> p_step, vf_step, lag_step;    // the state at the start of the step
+  void start_here();
   bigint ncuts = 0;
   void couple_error(int k, double dp, double db);
   int step_couple;     // coupling solves in this step
