@@ -49,7 +49,7 @@ def test_the_perforations_hold_and_breakdown_is_at_them(breakdown):
     # 2.2e-3, examples/uniaxial) on top of the horizontal stress the perforations open against:
     # above sxx + 1e-3 (less than T for the concentration at a perforation's end), and below the
     # wall of a round hole in its worst orientation, 3 syy - sxx + T (Hubbert and Willis;
-    # measured 3.1e-3 against 0.85e-3 + 1e-3 and 6.4e-3)
+    # measured on packing seed 1: 2.38e-3 against 0.85e-3 + 1e-3 and 6.4e-3)
     st = fracture.read_steps(os.path.join(out, "steps.txt"))
     pb = fracture.pressures(st[st[:, 0] > 0])["breakdown"]
     assert par["sxx"] + 1e-3 < pb < 3 * par["syy"] - par["sxx"] + 2.2e-3
