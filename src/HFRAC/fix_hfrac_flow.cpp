@@ -1734,8 +1734,15 @@ void FixHFRACFlow::solve()
     for (int n = 0; n < nnodes; n++) pscale = std::max(pscale, std::fabs(p_used[n]));
     // Measured on in.well, packing seeds 1-10: keeping the last value where the secant is
     // negative, or the largest one of the sequence, and leaving out nodes whose throats opened
-    // or closed in between, each failed on seeds that this rule runs through
+    // or closed in between, each failed on seeds that this rule runs through. A node at the
+    // cavitation floor in either solve keeps its beta: its pressure there is the floor's (the
+    // pin's leak, about 1e-9 of the pressures, or the floor itself), not a response of its
+    // volume, and the secant over that leak was 1e4-1e5 (fstore 0.03: a compliance of 1e-3 to
+    // 1e-1 is usual). Times the leak it moved the volume the solve accounts for off the
+    // relaxed geometry's by up to 0.3 % (examples/vertical_well at 60 x 60) and 1.8 % (in.well
+    // on packing seed 2) of the step's largest term, the balance error f_flow[15]
     for (int n = 0; n < nnodes; n++) {
+      if (cavitation && std::min(p_used[n], p_used_last[n]) <= p_cav) continue;
       const double dp = p_used[n] - p_used_last[n];
       if (std::fabs(dp) > SECANT_DP * pscale) beta[n] = std::max((vf[n] - vf_last[n]) / dp, 0.0);
     }
@@ -1797,7 +1804,16 @@ void FixHFRACFlow::solve()
       rhs[n] = rhs_free[n] + pin[n] * p_cav / dt;
     }
   };
-  if (cavitation) pin_rows();
+  if (cavitation) {
+    // a pin follows its node's diagonal: a pin set while beta was 0.05 held the node against a
+    // beta grown to 4e4 since, its leak (p below the floor, about 1e-9 of the pressures) then
+    // weighed 1e6 times more in the linearised volume beta (p - p_used), and the balance with
+    // the relaxed geometry (f_flow[15]) was off by 8e-5 of the step's largest term (in.well at
+    // 20 times its rate, packing seed 9)
+    for (int n = 0; n < nnodes; n++)
+      if (pin[n] > 0.0) pin[n] = PIN * (storage0[n] + beta[n] + tdiag[n] * dt);
+    pin_rows();
+  }
   for (int n = 0; n < nnodes; n++)
     if (!(diag[n] > 0.0)) {
       if (!matrixflow && n >= npores)
