@@ -6,7 +6,8 @@ not kept).
   ./hfrac bench coupling       examples/flow/in.well (a wellbore fed at a rate fractures a
                                confined sample) on packings 3, 5 and 6 to the same physical time
                                T for dt = 1 ... 1/32 (5 halvings), with the coupling iterated
-                               (default) and staggered (couple no); then at dt 1 and 1/4 the
+                               (default, with in.well's cavitation floor) and staggered
+                               (couple no, no floor: the paper's scheme); then at dt 1 and 1/4 the
                                coupling tolerance, resolve no, newton no and fracture storage
                                0 and 0.1. Quantities at whole times: wellbore pressure, broken
                                beams, fracture length (sum of the broken beams' lengths); errors
@@ -128,7 +129,8 @@ def main(argv=None):
     os.makedirs(RESULTS, exist_ok=True)
     res = {"T": T, "dts": DTS, "seeds": args.seeds, "runs": [], "dt_rows": [], "variant_rows": []}
     runs = {}
-    for scheme, opts in (("coupled", ""), ("staggered", "couple=no")):
+    # coupled: in.well as it is (with its cavitation floor); staggered: the paper's scheme (no floor)
+    for scheme, opts in (("coupled", ""), ("staggered", "couple=no,cav=no")):
         for seed in args.seeds:
             for dt in DTS:
                 r = well_run(f"{scheme}_s{seed}_dt{dt}", seed, dt, opts)

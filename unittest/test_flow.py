@@ -56,17 +56,21 @@ def test_coupling_closes_the_balance_with_the_geometry(tmp):
     assert r["max_step_error"] < 1e-8, r
     assert r["max_geo_error"] < 1e-5, r
     assert r["couple_solves"] > 0
-    s = verify.balance(str(tmp), name="staggered", couple="no", steps=40)    # fails at step 42
+    # the paper's scheme, without the floor: it fails at step 42
+    s = verify.balance(str(tmp), name="staggered", couple="no", steps=40, cav="no")
     assert s["couple_solves"] == 0
     assert s["max_geo_error"] > 1e-2, s
 
 
 @pytest.mark.parametrize("seed", [1, 2])
 def test_coupling_converges_where_the_staggered_scheme_fails(tmp, seed):
-    # in.well on packings 1 and 2 (60 steps): staggered, the wellbore pressure oscillates with a
-    # growing amplitude and a relaxation under the resulting forces fails (steps 29 and 32);
-    # iterated, every step converges, in a few coupling solves per sequence (measured at most
-    # 4 and 5; the plain fixed point diverges, the secant compliance alone needs 9-13)
+    # in.well on packings 1 and 2 (60 steps): staggered (the paper's scheme, no cavitation
+    # floor), the wellbore pressure oscillates with a growing amplitude and a relaxation under
+    # the resulting forces fails (steps 29 and 32); iterated, every step converges, in a few
+    # coupling solves per sequence (measured at most 5 and 5; the plain fixed point diverges,
+    # the secant compliance alone needs 9-13), and the balance with the relaxed geometry holds
+    # (measured 2.0e-7 and 1.2e-7; 0.018 on packing 2 when a node at the cavitation floor took
+    # a secant compliance from its pin's leak)
     r = verify.balance(str(tmp), seed=seed, name=f"coupled{seed}")
     assert r["couple_most"] <= 10, r["couple_most"]
     assert r["max_geo_error"] < 1e-5, r
@@ -79,7 +83,29 @@ def test_coupling_converges_where_the_staggered_scheme_fails(tmp, seed):
         longest = max(longest, run)
     assert longest <= 2, r["p_well"]
     with pytest.raises(RuntimeError, match="relaxation at step"):
-        verify.balance(str(tmp), seed=seed, name=f"staggered{seed}", couple="no")
+        verify.balance(str(tmp), seed=seed, name=f"staggered{seed}", couple="no", cav="no")
+
+
+@pytest.mark.parametrize("seed,q,steps", [(3, 1.5e-3, 20), (9, 3e-3, 3)])
+def test_well_at_ten_and_twenty_times_its_rate(tmp, seed, q, steps):
+    # in.well at 10 and 20 times its injection rate: a crack next to the well opens faster
+    # than fluid follows. With the cavitation floor (in.well's default) it holds a void there,
+    # every relaxation converges and the balance with the relaxed geometry holds to the
+    # coupling's accuracy (measured 5e-9 and 6e-9; 8e-5 on packing 9 when a pin kept its
+    # strength from before its node's compliance grew). Measured on packings 1-10, 60 steps:
+    # every run goes through, 265-543 broken beams, balance at most 1.1e-7.
+    r = verify.balance(str(tmp), seed=seed, q=q, steps=steps, name=f"fast{seed}")
+    assert r["broken"] >= 100, r    # an avalanche in the first steps
+    assert r["max_geo_error"] < 1e-5, r
+    assert r["max_step_error"] < 1e-8, r
+
+
+def test_well_at_ten_times_its_rate_needs_the_floor(tmp):
+    # without the floor the crack's pores are sucked to -0.05 (50 times the wellbore pressure,
+    # in tension) and the coupling's iterates push a disc past what its beams carry: a
+    # relaxation of step 1 stops above its tolerance (measured 3.4e-8 against tol 1e-8)
+    with pytest.raises(RuntimeError, match="relaxation at step 1 "):
+        verify.balance(str(tmp), seed=3, q=1.5e-3, steps=2, name="nofloor", cav="no")
 
 
 def test_confined_well_holds_the_stress_while_fracturing(tmp):

@@ -202,57 +202,67 @@ def test_the_python_driver_runs_the_scene(tmp_path):
     assert res["pattern"]["step"] == len(st) and res["pattern"]["broken"] == len(br)
 
 
-def test_the_coupling_converges_where_a_void_fills_next_to_a_free_node(tmp_path):
+@pytest.fixture(scope="module")
+def s3(tmp_path_factory):
+    """The high case on the 100 x 100 packing seed 3 to step 34 (about 35 s), with couple
+    maxiter 100 (the default) and 400."""
+    top = str(tmp_path_factory.mktemp("s3"))
+    runs = {}
+    for mi in (100, 400):
+        out = os.path.join(top, f"s3_{mi}")
+        vertical.run_case(out, "high", 100.0, 3, steps=34, extra={"couple": f"1e-6 {mi}"})
+        runs[mi] = out
+    return runs
+
+
+def log_counts(out):
+    with open(os.path.join(out, "log.lammps")) as f:
+        log = f.read()
+    return {k: int(re.findall(pat, log)[-1]) for k, pat in
+            (("most", r"at most (\d+) in one sequence"), ("cuts", r"(\d+) step cuts"),
+             ("damped", r"(\d+) damped, "), ("cand", r"(\d+) candidates of the floor"))}
+
+
+def test_the_coupling_converges_where_a_void_fills_next_to_a_free_node(s3):
     """The high case on the 100 x 100 packing seed 3 stopped at step 31 with the coupling error:
     a Newton step blind to the cavitation floor took a node next to a filling void below it and
-    the next solve freed it again (doc: Coupling). With the floor in the step it runs on; to
-    step 34 here (about 30 s)."""
-    out = os.path.join(str(tmp_path), "s3")
-    vertical.run_case(out, "high", 100.0, 3, steps=34)
+    the next solve freed it again (doc: Coupling). With the floor in the step it runs on."""
+    out = s3[100]
     st = fracture.read_steps(os.path.join(out, "steps.txt"))
     assert st[-1, 0] == pytest.approx(34 * 0.5)
-    assert st[-1, 5] > 38    # the fracture grows on (38 broken beams at steps 29-31)
+    assert st[-1, 5] > 38    # the fracture grows on (38 broken beams at steps 29-30)
     # every sequence converged within couple maxiter (else the run stops), the floor held and
     # the fluid balances with the voids
     inj, stored, frac = st[:, 2], st[:, 3], st[:, 4]
     assert np.max(np.abs(inj - stored - frac)) <= 1e-9 * inj.max()
     lo, hi = pores_min_max(out)
     assert lo > -1e-6 * hi
-    with open(os.path.join(out, "log.lammps")) as f:
-        cand = re.findall(r"(\d+) candidates of the floor in Newton steps", f.read())
-    assert int(cand[-1]) > 0    # the step with the floor was taken
+    assert log_counts(out)["cand"] > 0    # the step with the floor was taken
 
 
-def test_a_stalled_coupling_starts_again_and_converges(tmp_path):
-    """The high case with the calibrated beams on the 100 x 100 packing seed 1 stopped at step 87
-    with the coupling error: the Newton steps of a sequence stalled for all of its 50 solves.
-    In the second half of maxiter it starts again from its entry pressures (and may be damped,
-    doc: Coupling) and converges, in 58 solves; to step 90 here (about 80 s)."""
-    out = os.path.join(str(tmp_path), "cal_s1")
-    vertical.run_case(out, "high", 100.0, 1, steps=90, extra={"pot": "huang2013_calibrated"})
-    st = fracture.read_steps(os.path.join(out, "steps.txt"))
-    assert st[-1, 0] == pytest.approx(90 * 0.5)
+def test_a_stalled_coupling_starts_again_and_converges(s3):
+    """Step 31 of that run (its breaks 39-44) is the hardest sequence of the scene: with couple
+    maxiter 400 its Newton steps stall in the first half, it starts again from its entry
+    pressures and, damped where they stall (doc: Coupling), converges in the second half
+    (measured: 279 solves, 43 damped), without a cut step."""
+    c = log_counts(s3[400])
+    assert c["most"] > 200 and c["damped"] > 0 and c["cuts"] == 0
+    st = fracture.read_steps(os.path.join(s3[400], "steps.txt"))
+    assert st[-1, 0] == pytest.approx(34 * 0.5)
     inj, stored, frac = st[:, 2], st[:, 3], st[:, 4]
     assert np.max(np.abs(inj - stored - frac)) <= 1e-9 * inj.max()
-    with open(os.path.join(out, "log.lammps")) as f:
-        log = f.read()
-    most = [int(v) for v in re.findall(r"at most (\d+) in one sequence", log)]
-    assert max(most) > 50    # the second half of maxiter was used
 
 
-def test_a_cut_step_gives_the_answer_of_the_whole_step(small, tmp_path):
+def test_a_cut_step_gives_the_answer_of_the_whole_step(s3, tmp_path):
     """A sequence that does not converge in maxiter solves starts again over half its time
-    (step cutting, doc: Coupling). Forced here with couple maxiter 12, where the small scene
-    needs up to 16 solves in a sequence: its cut steps must give the uncut run's answer to well
-    within the time discretisation error (at dt/2 the wellbore pressure moves by about 3 % and
-    the broken beams by up to 5), with the fluid balance exact and the time of each step kept,
-    and the same on two ranks."""
-    ref_out, _ = small
-    out, _ = scene(tmp_path, "cut", couple="1e-6 12")
-    with open(os.path.join(out, "log.lammps")) as f:
-        log = f.read()
-    assert int(re.findall(r"(\d+) step cuts", log)[-1]) > 0
-    assert max(int(v) for v in re.findall(r"at most (\d+) in one sequence", log)) <= 12
+    (step cutting, doc: Coupling). With the default maxiter 100, step 31 of the run above is cut
+    (twice: in sub-steps of dt/4); with maxiter 400 it converges whole. The cut run must give
+    the whole step's answer to within the time discretisation error (at dt/2 the wellbore
+    pressure moves by about 3 % and the broken beams by up to 5), with the fluid balance exact
+    and the time of each step kept, and the same breaks on two ranks."""
+    out, ref_out = s3[100], s3[400]
+    c = log_counts(out)
+    assert c["cuts"] > 0 and c["most"] <= 100
     ref = fracture.read_steps(os.path.join(ref_out, "steps.txt"))
     st = fracture.read_steps(os.path.join(out, "steps.txt"))
     assert len(st) == len(ref)
@@ -260,13 +270,15 @@ def test_a_cut_step_gives_the_answer_of_the_whole_step(small, tmp_path):
     inj, stored, frac = st[:, 2], st[:, 3], st[:, 4]
     assert np.max(np.abs(inj - stored - frac)) <= 1e-9 * inj.max()
     assert np.allclose(inj, ref[:, 2], rtol=1e-12)    # the step's injection, whatever the cuts
-    # well within the dt/2 differences (measured: 0.3 %; the cut run whose later sequences of a
-    # step integrated only its last sub-step differed by 4 % and by 2 beams)
-    assert np.max(np.abs(st[:, 1] - ref[:, 1])) <= 0.01 * ref[:, 1].max()
+    # within the dt/2 differences (measured: 0.86 % at step 31, the same beams at every step;
+    # a cut run whose later sequences of a step integrated only its last sub-step differed by
+    # 4 % and by 2 beams on the scene of an earlier version of this test)
+    assert np.max(np.abs(st[:, 1] - ref[:, 1])) <= 0.015 * ref[:, 1].max()
     assert np.max(np.abs(st[:, 5] - ref[:, 5])) <= 1
-    # on two ranks the rounding of the sums over ranks moves where sequences end next to maxiter
-    # (measured: 2 cuts instead of 5); the same beams break in the same order
-    two, _ = scene(tmp_path, "cut_np2", np_=2, couple="1e-6 12")
+    # on two ranks the rounding of the sums over ranks may move where sequences end next to
+    # maxiter; the same beams break in the same order
+    two = os.path.join(str(tmp_path), "s3_np2")
+    vertical.run_case(two, "high", 100.0, 3, np_=2, steps=34)
     b1 = fracture.read_breaks(os.path.join(out, "breaks.txt"))
     b2 = fracture.read_breaks(os.path.join(two, "breaks.txt"))
     assert len(b1) == len(b2) and np.array_equal(b1[:, :3], b2[:, :3])
