@@ -1734,13 +1734,16 @@ void FixHFRACFlow::solve()
     for (int n = 0; n < nnodes; n++) pscale = std::max(pscale, std::fabs(p_used[n]));
     // Measured on in.well, packing seeds 1-10: keeping the last value where the secant is
     // negative, or the largest one of the sequence, and leaving out nodes whose throats opened
-    // or closed in between, each failed on seeds that this rule runs through. A node at the
-    // cavitation floor in either solve keeps its beta: its pressure there is the floor's (the
-    // pin's leak, about 1e-9 of the pressures, or the floor itself), not a response of its
-    // volume, and the secant over that leak was 1e4-1e5 (fstore 0.03: a compliance of 1e-3 to
-    // 1e-1 is usual). Times the leak it moved the volume the solve accounts for off the
-    // relaxed geometry's by up to 0.3 % (examples/vertical_well at 60 x 60) and 1.8 % (in.well
-    // on packing seed 2) of the step's largest term, the balance error f_flow[15]
+    // or closed in between, each failed on seeds that this rule runs through
+    // A node at the cavitation floor in either solve keeps its beta: its pressure there is
+    // the floor's (or the pin's leak below it, about 1e-9 of the pressures), not a response of
+    // its volume, and a secant over it was 1e4-1e6 (fstore 0.03: 1e-3 to 1e-1 is usual). Such
+    // a beta holds a freed node near the floor as a huge storage: the vertical well's high
+    // case at 40 x 40 needed up to 16 solves in a sequence on packing seed 2, 5 with this rule
+    // (packings 1-7: 5), and on a node just above the floor beta (p - p_used) put the balance
+    // f_flow[15] off by 8e-4 (in.well at 20 times its rate, packing seed 9; 6e-9 with it).
+    // (Pins that followed their node's beta were tried too; with this rule and the void's
+    // accounting in account() they are not needed.)
     for (int n = 0; n < nnodes; n++) {
       if (cavitation && std::min(p_used[n], p_used_last[n]) <= p_cav) continue;
       const double dp = p_used[n] - p_used_last[n];
@@ -1804,16 +1807,7 @@ void FixHFRACFlow::solve()
       rhs[n] = rhs_free[n] + pin[n] * p_cav / dt;
     }
   };
-  if (cavitation) {
-    // a pin follows its node's diagonal: a pin set while beta was 0.05 held the node against a
-    // beta grown to 4e4 since, its leak (p below the floor, about 1e-9 of the pressures) then
-    // weighed 1e6 times more in the linearised volume beta (p - p_used), and the balance with
-    // the relaxed geometry (f_flow[15]) was off by 8e-5 of the step's largest term (in.well at
-    // 20 times its rate, packing seed 9)
-    for (int n = 0; n < nnodes; n++)
-      if (pin[n] > 0.0) pin[n] = PIN * (storage0[n] + beta[n] + tdiag[n] * dt);
-    pin_rows();
-  }
+  if (cavitation) pin_rows();
   for (int n = 0; n < nnodes; n++)
     if (!(diag[n] > 0.0)) {
       if (!matrixflow && n >= npores)
@@ -2028,9 +2022,21 @@ void FixHFRACFlow::account()
   }
   vf_acc.resize(nnodes);
   for (int n = 0; n < nnodes; n++) {
-    vf_acc[n] = vf[n] + beta[n] * (p[n] - p_used[n]);
-    // the void of a node at the cavitation floor: what its pin supplies (cavitation_update)
-    lag[n] = pin[n] > 0.0 ? pin[n] * (p_cav - p[n]) : 0.0;
+    if (pin[n] > 0.0) {
+      // A node at the cavitation floor: its pressure is the floor's, so its fracture volume is
+      // the geometry's, and the void takes what the fluid does not fill: what its pin supplies
+      // (cavitation_update) less the solve's beta (p - p_used) there, which is beta times the
+      // pin's leak below the floor (about 1e-9 of the pressures). Counted in the linearised
+      // volume instead, with a secant beta of 1e4-1e5 at such a node, it put the volume the
+      // solve accounts for off the relaxed geometry's by up to 1.8 % of the step's largest
+      // term in the balance f_flow[15] (in.well with the floor, packing seed 2). The sum
+      // vf_acc - lag, all that the next solve uses, is the same either way.
+      vf_acc[n] = vf[n];
+      lag[n] = pin[n] * (p_cav - p[n]) - beta[n] * (p[n] - p_used[n]);
+    } else {
+      vf_acc[n] = vf[n] + beta[n] * (p[n] - p_used[n]);
+      lag[n] = 0.0;
+    }
     dm += storage0[n] * (p[n] - p_start[n]);
     df += vf_acc[n] - lag[n] - (vf_start[n] - lag_start[n]);
   }
