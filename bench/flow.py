@@ -40,7 +40,8 @@ def table(rows, cols):
 def flow_times(log):
     text = open(log).read()
     # the last run's end-of-run line (with cavitation a line on the floor follows it)
-    text = [ln for ln in text.splitlines() if ln.startswith("fix hfrac/flow: ") and "AMG setups" in ln][-1]
+    text = [ln for ln in text.splitlines()
+            if ln.startswith("fix hfrac/flow: ") and "AMG setups" in ln][-1]
     m = re.search(r"assembly ([\d.]+) s, AMG setup ([\d.]+) s, Krylov solve ([\d.]+) s, "
                   r"gather and volumes ([\d.]+) s", text)
     setups = int(re.search(r"(\d+) AMG setups", text).group(1))

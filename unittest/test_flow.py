@@ -69,8 +69,8 @@ def test_coupling_converges_where_the_staggered_scheme_fails(tmp, seed):
     # the resulting forces fails (steps 29 and 32); iterated, every step converges, in a few
     # coupling solves per sequence (measured at most 5 and 5; the plain fixed point diverges,
     # the secant compliance alone needs 9-13), and the balance with the relaxed geometry holds
-    # (measured 2.0e-7 and 1.2e-7; 0.018 on packing 2 when a node at the cavitation floor took
-    # a secant compliance from its pin's leak)
+    # (measured 1.4e-7 and 6.0e-8; 0.018 on packing 2 when the linearised volume of a node at
+    # the cavitation floor took its secant compliance times its pin's leak)
     r = verify.balance(str(tmp), seed=seed, name=f"coupled{seed}")
     assert r["couple_most"] <= 10, r["couple_most"]
     assert r["max_geo_error"] < 1e-5, r
@@ -91,9 +91,10 @@ def test_well_at_ten_and_twenty_times_its_rate(tmp, seed, q, steps):
     # in.well at 10 and 20 times its injection rate: a crack next to the well opens faster
     # than fluid follows. With the cavitation floor (in.well's default) it holds a void there,
     # every relaxation converges and the balance with the relaxed geometry holds to the
-    # coupling's accuracy (measured 5e-9 and 6e-9; 8e-5 on packing 9 when a pin kept its
-    # strength from before its node's compliance grew). Measured on packings 1-10, 60 steps:
-    # every run goes through, 265-543 broken beams, balance at most 1.1e-7.
+    # coupling's accuracy (measured 5e-9 and 6e-9; 8e-5 and, with the void's accounting
+    # alone, 8e-4 on packing 9, from a secant compliance of 6e5 over a pin's leak). Measured on
+    # packings 1-10, 60 steps: every run goes through, 265-543 broken beams, balance at most
+    # 1.6e-7.
     r = verify.balance(str(tmp), seed=seed, q=q, steps=steps, name=f"fast{seed}")
     assert r["broken"] >= 100, r    # an avalanche in the first steps
     assert r["max_geo_error"] < 1e-5, r
