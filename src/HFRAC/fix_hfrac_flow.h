@@ -171,6 +171,10 @@ class FixHFRACFlow : public Fix, public HFRAC_NS::RelaxListener {
 
   int nmax_atom;
   double **peratom;    // pressure at the disc and its gradient
+  // per disc (by tag) the pressure, its gradient and the pressure force of the pressures in
+  // cache_p and boundary values in cache_bnd (post_force)
+  std::vector<double> cache_p, cache_bnd, cache_val;
+  std::vector<char> cache_have;
 
   void build_lattice();
   void check_pores_against_bonds();
