@@ -270,10 +270,10 @@ def test_a_cut_step_gives_the_answer_of_the_whole_step(s3, tmp_path):
     inj, stored, frac = st[:, 2], st[:, 3], st[:, 4]
     assert np.max(np.abs(inj - stored - frac)) <= 1e-9 * inj.max()
     assert np.allclose(inj, ref[:, 2], rtol=1e-12)    # the step's injection, whatever the cuts
-    # within the dt/2 differences (measured: 0.86 % at step 31, the same beams at every step;
-    # a cut run whose later sequences of a step integrated only its last sub-step differed by
-    # 4 % and by 2 beams on the scene of an earlier version of this test)
-    assert np.max(np.abs(st[:, 1] - ref[:, 1])) <= 0.015 * ref[:, 1].max()
+    # well within the dt/2 differences (measured: 0.77 % of the largest pressure, at step 31,
+    # and the same beams at every step; a cut run whose later sequences of a step integrated
+    # only its last sub-step differed by 4 % and by 2 beams on an earlier version's scene)
+    assert np.max(np.abs(st[:, 1] - ref[:, 1])) <= 0.01 * ref[:, 1].max()
     assert np.max(np.abs(st[:, 5] - ref[:, 5])) <= 1
     # on two ranks the rounding of the sums over ranks may move where sequences end next to
     # maxiter; the same beams break in the same order
