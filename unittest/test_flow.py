@@ -127,7 +127,30 @@ def test_confined_well_holds_the_stress_while_fracturing(tmp):
     # prescribed stress (equilibrium of every disc under the tractions: they stay applied)
     assert np.allclose(rows[:, 2] + rows[:, 4] + rows[:, 6], 1e-3, rtol=5e-3)
     assert np.allclose(rows[:, 3] + rows[:, 5] + rows[:, 7], 2e-3, rtol=5e-3)
+    assert np.all(rows[:, 8:10] == 0.0)    # no surround
     assert np.all(rows[:, 2] > 0) and np.all(rows[:, 3] > 0)    # still compressed
+
+
+def test_confined_well_at_ten_times_its_rate_needs_the_surround(tmp):
+    # in.well_stress at 10 times its rate on packing 1: the crack crosses the 30 x 30 sample in
+    # step 1, and the tractions alone cannot hold the cut sample (a disc pushed out of the box;
+    # without the cavitation floor, loaded discs loose: the confinement's error). With the surround of the rock around it (fix hfrac/confine
+    # surround 2G/R = 0.06, G = 0.51 and R the radius of the sample's area) the cut pieces stay
+    # on its springs: the run goes on, and at every step the four parts of the average stress
+    # (skeleton, pressure forces, held discs, surround) carry the prescribed one (to the
+    # strain: 0.5 %), the surround's part growing as the sample opens
+    wd = tmp / "stress10"
+    net, data = verify.packing(str(wd), 30.0, 30.0, 1, holes=[("circle", 15.0, 15.0, 2.0)])
+    text = open(os.path.join(TOP, "examples", "flow", "in.well_stress")).read()
+    head = f"variable data index {data}\nvariable q index 1.5e-3\nvariable cav index 0\n"
+    with pytest.raises(RuntimeError, match="atom [0-9]+ left the box at step 1"):
+        verify.run(str(wd), head + "variable steps index 2\n" + text)
+    verify.run(str(wd), head + "variable steps index 6\nvariable surround index 0.06\n" + text)
+    rows = np.loadtxt(wd / "stress.txt", comments="#", ndmin=2)
+    assert len(rows) == 7 and rows[-1, 1] >= 100, rows[-1]    # broken beams
+    assert np.allclose(rows[:, 2] + rows[:, 4] + rows[:, 6] + rows[:, 8], 1e-3, rtol=5e-3)
+    assert np.allclose(rows[:, 3] + rows[:, 5] + rows[:, 7] + rows[:, 9], 2e-3, rtol=5e-3)
+    assert rows[0, 8] == 0.0 and rows[-1, 8] < -1e-4    # it carries a part once the rock opens
 
 
 def mirror_flow_case(wd, half, force="yes"):

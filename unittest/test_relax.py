@@ -342,7 +342,7 @@ def test_fix_needs_beam_bond_style(tmp):
 
 
 def confined(tmp, sxx, syy, seed=5, size=30.0, extra="", relax="break no symmetry roller y",
-             error=False):
+             error=False, outputs=""):
     """A packing confined by fix hfrac/confine and relaxed, held at the disc nearest its centre
     and, in y, at the disc nearest a point 8 to its right (a roller: together they remove the
     rigid-body modes); returns the printed RESULT values (error: the ERROR line instead)."""
@@ -375,7 +375,7 @@ variable syin atom c_s[2]*v_inner
 compute sxi all reduce sum v_sxin
 compute syi all reduce sum v_syin
 run 0
-print "RESULT $(c_sx/f_conf[3]) $(c_sy/f_conf[3]) $(c_sxi/{(hi - lo) ** 2}) $(c_syi/{(hi - lo) ** 2}) $(f_conf[4]) $(f_conf[5]) $(f_qs[4])"
+print "RESULT $(c_sx/f_conf[3]) $(c_sy/f_conf[3]) $(c_sxi/{(hi - lo) ** 2}) $(c_syi/{(hi - lo) ** 2}) $(f_conf[4]) $(f_conf[5]) $(f_qs[4]){outputs}"
 """
     if error:
         return lammps_error(text, tmp)
@@ -393,6 +393,66 @@ def test_confinement_the_sample_cannot_hold(tmp):
     # the same sample holds 3e-3 while breaking is on (one beam breaks)
     sx, sy, *_ = confined(tmp, 3e-3, 3e-3, relax="symmetry roller y maxiter 200")
     assert sx == pytest.approx(-3e-3, rel=0.01) and sy == pytest.approx(-3e-3, rel=0.01)
+
+
+def test_surround_keeps_what_the_tractions_alone_cannot(tmp):
+    # the same overload with surround K: the boundary discs that come loose from the held
+    # network stay on the springs of the surround, which take part of their load; the sample
+    # reaches equilibrium. The intact sample's stress is the prescribed one with or without the
+    # surround: its springs are tied where the confined sample is, and carry nothing there
+    K = 0.02
+    *_, resid = confined(tmp, 5e-3, 5e-3, relax="symmetry roller y maxiter 200",
+                         extra=f"surround {K}")
+    assert resid < 1e-10
+    sx, sy, _, _, _, _, resid, rx, ry, share = confined(
+        tmp, 1e-3, 2e-3, extra=f"surround {K}", outputs=" $(f_conf[6]) $(f_conf[7]) $(f_conf[8])")
+    assert resid < 1e-10 and rx == 0.0 and ry == 0.0 and share == 0.0
+    assert sx == pytest.approx(-1e-3, rel=0.01) and sy == pytest.approx(-2e-3, rel=0.01)
+
+
+def test_surround_carries_a_net_load(tmp):
+    """Confined with one disc held, then with none: the sample rests on the surround's springs
+    alone (K times half of each disc's loaded edges, on x and y), tied where the first
+    relaxation left it, which hold it against a net load: in equilibrium their net reaction is
+    minus the applied force, exactly; the sample moves as a near-rigid body by about F / (K L),
+    L the loaded length. Without a held disc in the first relaxation the sample is one loose
+    piece before the springs are tied: a clear error."""
+    from hfrac.packing import write_triangles
+    net = pack(20.0, 20.0, seed=5)
+    write_data(tmp / "c.data", net)
+    write_triangles(str(tmp / "c.data") + ".triangles", net)
+    # K soft against the lattice: the sample's own deformation under the load (which moves its
+    # interior against its boundary by about the load per area times the size squared over E,
+    # 1e-4 here) is then a few per cent of its rigid displacement
+    K, f = 0.002, 1e-6
+    conf = f"""
+region everywhere block INF INF INF INF INF INF
+fix conf all hfrac/confine sxx 1e-3 syy 1e-3 surround {K} pores {tmp / 'c.data'}.triangles region everywhere
+"""
+    err = lammps_error(header(tmp / "c.data") + conf + "run 0\n", tmp)
+    assert "Fix hfrac/confine surround needs fix hfrac/relax" in err, err
+    err = lammps_error(header(tmp / "c.data") + conf + "fix qs all hfrac/relax\nrun 0\n", tmp)
+    assert "before the surround's springs are tied: hold at least one disc" in err, err
+    text = header(tmp / "c.data") + conf + f"""group one id 100
+group rest subtract all one
+fix qs rest hfrac/relax tol 1e-10 break no
+compute y0 all reduce ave y
+variable y0 equal c_y0
+run 0 post no
+variable ystart equal ${{y0}}
+unfix qs
+fix load all addforce 0.0 {f} 0.0
+fix qs all hfrac/relax tol 1e-10 break no
+run 1 post no
+print "RESULT $(f_conf[6]) $(f_conf[7]) $(f_conf[2]) $(c_y0-v_ystart) $(f_qs[4]) $(count(all)) $(f_qs[9])"
+"""
+    p = run_lmp(text, tmp)
+    line = [l for l in p.stdout.splitlines() if l.startswith("RESULT")][-1]
+    rx, ry, L, dy, resid, n, loose = [float(v) for v in line.split()[1:]]
+    F = n * f
+    assert resid < 1e-10 and loose == 0
+    assert rx == pytest.approx(0.0, abs=1e-8 * F) and ry == pytest.approx(-F, rel=1e-6)
+    assert dy == pytest.approx(F / (K * L), rel=0.03)
 
 
 @pytest.mark.parametrize("seed", [5, 6])
@@ -418,6 +478,8 @@ def test_confine_and_symmetry_bad_input(tmp):
         ("fix c all hfrac/confine sxx 1e400 pores x region r", "out of range"),
         ("fix c all hfrac/confine syy", "Illegal fix hfrac/confine syy command: missing argument"),
         ("fix c all hfrac/confine sxx 1 pores x region r bogus 2", "Unknown fix hfrac/confine keyword bogus"),
+        ("fix c all hfrac/confine sxx 1 pores x region r surround -1", "surround must lie in [0, 1], not -1"),
+        ("fix c all hfrac/confine sxx 1 pores x region r surround 2", "surround must lie in [0, 1], not 2"),
         ("fix qs all hfrac/relax symmetry nogroup y", "symmetry group nogroup does not exist"),
         ("fix qs all hfrac/relax symmetry all z", "symmetry direction must be x or y, not z"),
         ("fix qs all hfrac/relax method fire symmetry all y", "symmetry requires method newton"),

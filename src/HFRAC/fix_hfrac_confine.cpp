@@ -9,6 +9,10 @@
    (constant during a run), so that the quasi-static relaxation sees a conservative load; for
    a closed loaded polygon the sum of x (x) F over the discs is s times the enclosed area
    exactly, so the volume-averaged stress of the sample in equilibrium is the prescribed one.
+   With surround K each loaded disc is also tied by springs (K times half its loaded edges'
+   length) to where it is at the end of the first relaxation that reaches tol (the confined
+   sample before it fractures): the rock around the sample, which keeps the loads of pieces
+   cut off at the boundary. fix hfrac/relax applies the springs (HFRAC_NS::SpringSource).
 ------------------------------------------------------------------------- */
 
 #include "fix_hfrac_confine.h"
@@ -17,6 +21,7 @@
 #include "comm.h"
 #include "domain.h"
 #include "error.h"
+#include "hfrac_beam_kernel.h"
 #include "hfrac_pore_lattice.h"
 #include "modify.h"
 #include "region.h"
@@ -31,11 +36,11 @@ using namespace LAMMPS_NS;
 using namespace FixConst;
 using namespace HFRAC_NS;
 
-static constexpr int NVECTOR = 5;
+static constexpr int NVECTOR = 10;
 
 FixHFRACConfine::FixHFRACConfine(LAMMPS *_lmp, int narg, char **arg) :
     Fix(_lmp, narg, arg), sxx(0.0), syy(0.0), sxy(0.0), built(false), nedges(0), length(0.0),
-    enclosed(0.0)
+    enclosed(0.0), surround(0.0), anchored(false), version(0)
 {
   int iarg = 3;
   bool have_stress = false;
@@ -59,6 +64,11 @@ FixHFRACConfine::FixHFRACConfine(LAMMPS *_lmp, int narg, char **arg) :
         error->all(FLERR, iarg + 1, "Fix hfrac/confine pores needs a file name");
     } else if (strcmp(kw, "region") == 0) {
       region_id = arg[iarg + 1];
+    } else if (strcmp(kw, "surround") == 0) {
+      surround = utils::numeric(FLERR, arg[iarg + 1], false, lmp);
+      if (!std::isfinite(surround) || surround < 0.0 || surround > 1.0)
+        error->all(FLERR, iarg + 1, "Fix hfrac/confine surround must lie in [0, 1], not {}",
+                   arg[iarg + 1]);
     } else
       error->all(FLERR, iarg, "Unknown fix hfrac/confine keyword {}", kw);
     iarg += 2;
@@ -86,6 +96,12 @@ void FixHFRACConfine::init()
   if (!domain->get_region_by_id(region_id))
     error->all(FLERR, "Fix hfrac/confine region {} does not exist", region_id);
   if (!built) build();
+  if (surround > 0.0) {
+    bool relaxer = false;
+    for (auto *ifix : modify->get_fix_list())
+      relaxer = relaxer || dynamic_cast<HFRAC_NS::Relaxer *>(ifix);
+    if (!relaxer) error->all(FLERR, "Fix hfrac/confine surround needs fix hfrac/relax");
+  }
 }
 
 void FixHFRACConfine::setup(int vflag)
@@ -116,6 +132,7 @@ void FixHFRACConfine::build()
   Region *region = domain->get_region_by_id(region_id);
   region->prematch();
   force_by_tag.assign(2 * present.size(), 0.0);
+  std::vector<double> stiff(present.size(), 0.0);
   const double s[2][2] = {{-sxx, -sxy}, {-sxy, -syy}};    // tension positive
   nedges = 0;
   length = enclosed = 0.0;
@@ -139,6 +156,7 @@ void FixHFRACConfine::build()
         for (tagint t : {e.u, e.v}) {
           force_by_tag[2 * t] += 0.5 * fx;
           force_by_tag[2 * t + 1] += 0.5 * fy;
+          stiff[t] += 0.5 * surround * L;
         }
         nedges++;
         length += L;
@@ -150,6 +168,10 @@ void FixHFRACConfine::build()
   if (nedges == 0)
     error->all(FLERR, "Fix hfrac/confine region {} contains no outer boundary edge", region_id);
   built = true;
+  if (surround > 0.0) {    // the stiffnesses now, the anchors after the first relaxation
+    spring_by_tag.assign(4 * present.size(), 0.0);
+    springs_k = stiff;
+  }
   if (comm->me == 0)
     utils::logmesg(lmp,
                    "fix hfrac/confine: {} boundary edges, length {:.6g}, enclosing {:.6g} "
@@ -192,12 +214,33 @@ bool FixHFRACConfine::relaxed(int)
   }
   MPI_Allreduce(&nmine, &nall, 1, MPI_INT, MPI_SUM, world);
   MPI_Allreduce(&first, &first_all, 1, MPI_LMP_TAGINT, MPI_MIN, world);
+  if (nall > 0 && surround > 0.0 && !anchored)
+    error->all(FLERR,
+               "Fix hfrac/confine: {} loaded boundary discs (the first atom {}) are loose in the "
+               "first relaxation, before the surround's springs are tied: hold at least one disc "
+               "there (see doc)",
+               nall, first_all);
   if (nall > 0)
     error->all(FLERR,
                "Fix hfrac/confine: {} loaded boundary discs (the first atom {}) came loose from "
                "the held network at step {}: the sample cannot hold the confinement sxx {} syy "
                "{} sxy {} there (see doc)",
                nall, first_all, update->ntimestep, sxx, syy, sxy);
+  if (surround > 0.0 && !anchored) {
+    // the springs are tied where the loaded discs are now: they carry no load in this state
+    std::vector<double> mine(spring_by_tag.size(), 0.0);
+    for (int i = 0; i < atom->nlocal; i++) {
+      const tagint t = atom->tag[i];
+      if (t > ntag || !(atom->mask[i] & groupbit) || springs_k[t] == 0.0) continue;
+      mine[4 * t] = springs_k[t];
+      mine[4 * t + 1] = atom->x[i][0];
+      mine[4 * t + 2] = atom->x[i][1];
+      mine[4 * t + 3] = quat_angle_z(atom->quat[i]);
+    }
+    MPI_Allreduce(mine.data(), spring_by_tag.data(), mine.size(), MPI_DOUBLE, MPI_SUM, world);
+    anchored = true;
+    version++;
+  }
   return false;
 }
 
@@ -206,6 +249,30 @@ double FixHFRACConfine::compute_vector(int n)
   if (n == 0) return nedges;
   if (n == 1) return length;
   if (n == 2) return enclosed;
+  // the surround's reaction: net x and y, and its summed magnitudes against the tractions'
+  if (n >= 5) {
+    double loc[6] = {0.0, 0.0, 0.0, 0.0, 0.0, 0.0}, all[6];
+    const tagint ntag = force_by_tag.size() / 2 - 1;
+    for (int i = 0; i < atom->nlocal; i++) {
+      const tagint t = atom->tag[i];
+      if (t > ntag || !(atom->mask[i] & groupbit)) continue;
+      loc[2] += std::hypot(force_by_tag[2 * t], force_by_tag[2 * t + 1]);
+      if (!anchored || spring_by_tag[4 * t] == 0.0) continue;
+      double d[3] = {atom->x[i][0] - spring_by_tag[4 * t + 1],
+                     atom->x[i][1] - spring_by_tag[4 * t + 2], 0.0};
+      domain->minimum_image(d);
+      const double k = spring_by_tag[4 * t];
+      loc[0] -= k * d[0];
+      loc[1] -= k * d[1];
+      loc[3] += k * std::hypot(d[0], d[1]);
+      loc[4] -= atom->x[i][0] * k * d[0];    // x F, F the spring's force on the disc
+      loc[5] -= atom->x[i][1] * k * d[1];
+    }
+    MPI_Allreduce(loc, all, 6, MPI_DOUBLE, MPI_SUM, world);
+    if (n < 7) return all[n - 5];
+    if (n == 7) return all[2] > 0.0 ? all[3] / all[2] : 0.0;
+    return enclosed > 0.0 ? all[n - 4] / enclosed : 0.0;
+  }
   double sum = 0.0;    // net applied force (0 for a closed boundary)
   for (size_t t = 0; t < force_by_tag.size() / 2; t++) sum += force_by_tag[2 * t + (n - 3)];
   return sum;

@@ -86,6 +86,7 @@ FixHFRACRelax::FixHFRACRelax(LAMMPS *_lmp, int narg, char **arg) :
 {
   method = NEWTON;
   tether = 0.0;
+  spring_assemble = false;
   breakflag = 1;
   maxiter = -1;
   maxbreak = 1000000000;
@@ -506,6 +507,7 @@ void FixHFRACRelax::finish_step(int vflag)
 int FixHFRACRelax::relax()
 {
   step_relax++;
+  update_springs();
   auto run_method = [&]() {
     if (method == NEWTON) return relax_newton();
     if (method == FIRE) return relax_fire();
@@ -596,6 +598,7 @@ void FixHFRACRelax::energy_force(int vflag, bool final)
   // the internal energy and forces, for the energy line search (the rest is added by fixes)
   e_int = force->bond->energy + (force->pair ? force->pair->eng_vdwl : 0.0);
   if (tether > 0.0 && nloose) e_int += tether_forces();
+  if (!spring.empty()) e_int += spring_forces();
   fint.resize(3 * atom->nlocal);
   for (int i = 0; i < atom->nlocal; i++) {
     fint[3 * i] = atom->f[i][0];
@@ -792,12 +795,18 @@ void FixHFRACRelax::assemble_local(std::vector<double> &elems)
     elems.insert(elems.end(), el, el + ELEM);
   };
 
-  // the tethers of loose discs (loose tether): one diagonal block per disc, on its owner
-  if (tether > 0.0 && nloose) {
-    const double k = tether * beam->mean_kn(), kr = k * lscale * lscale;
+  // the tethers of loose discs (loose tether) and the springs of other fixes: one diagonal
+  // block per disc, on its owner (a disc on a spring is never loose: one block at most)
+  const tagint nspring = spring.size() / 4;
+  if ((tether > 0.0 && nloose) || nspring) {
     for (int i = 0; i < nlocal; i++) {
       const tagint t = tag[i];
-      if (!loose[t] || mobile_index[t] < 0) continue;
+      if (mobile_index[t] < 0) continue;
+      double k = 0.0;
+      if (tether > 0.0 && loose[t]) k = tether * beam->mean_kn();
+      if (t < nspring) k += spring[4 * t];
+      if (k == 0.0) continue;
+      const double kr = k * lscale * lscale;
       std::fill(el, el + ELEM, 0.0);
       el[EL_A] = mobile_index[t];
       el[EL_B] = -1;
@@ -889,7 +898,8 @@ int FixHFRACRelax::relax_newton()
   // The matrix is assembled anew only when convergence slows (new contacts, large rotations) or
   // a disc lost its last beam: between load steps it changes by the small strain increments
   // only, and a removed beam is subtracted from it exactly (break_worst).
-  int assemble = solver->have_pattern ? 0 : 1;
+  int assemble = (solver->have_pattern && !spring_assemble) ? 0 : 1;
+  spring_assemble = false;
   MPI_Bcast(&assemble, 1, MPI_INT, 0, world);    // the matrix lives on rank 0
   int nslow = 0;                                 // iterations that reduced resid by < 10x
   // once a damped step was taken by the potential, every later step of this relaxation is
@@ -1303,20 +1313,73 @@ inline bool FixHFRACRelax::mobile(int i) const
    their energy on this rank. */
 double FixHFRACRelax::tether_forces()
 {
-  const double k = tether * beam->mean_kn(), kr = k * lscale * lscale;
+  const double k = tether * beam->mean_kn();
   double e = 0.0;
   for (int i = 0; i < atom->nlocal; i++) {
     const tagint t = atom->tag[i];
     if (!loose[t] || !(atom->mask[i] & groupbit) || anchor[4 * t + 3] == 0.0) continue;
-    double d[3] = {atom->x[i][0] - anchor[4 * t], atom->x[i][1] - anchor[4 * t + 1], 0.0};
-    domain->minimum_image(d);
-    const double dth = std::remainder(quat_angle_z(atom->quat[i]) - anchor[4 * t + 2], 2.0 * MY_PI);
-    atom->f[i][0] -= k * d[0];
-    atom->f[i][1] -= k * d[1];
-    atom->torque[i][2] -= kr * dth;
-    e += 0.5 * (k * (d[0] * d[0] + d[1] * d[1]) + kr * dth * dth);
+    e += spring_to(i, k, &anchor[4 * t]);
   }
   return e;
+}
+
+// disc i tied to at (x, y, theta) by k on x and y and k l^2 on the rotation: adds the force and
+// torque, returns the energy
+double FixHFRACRelax::spring_to(int i, double k, const double *at)
+{
+  const double kr = k * lscale * lscale;
+  double d[3] = {atom->x[i][0] - at[0], atom->x[i][1] - at[1], 0.0};
+  domain->minimum_image(d);
+  const double dth = std::remainder(quat_angle_z(atom->quat[i]) - at[2], 2.0 * MY_PI);
+  atom->f[i][0] -= k * d[0];
+  atom->f[i][1] -= k * d[1];
+  atom->torque[i][2] -= kr * dth;
+  return 0.5 * (k * (d[0] * d[0] + d[1] * d[1]) + kr * dth * dth);
+}
+
+// the springs of other fixes on the local discs of the group; their energy on this rank
+double FixHFRACRelax::spring_forces()
+{
+  const tagint ntag = spring.size() / 4 - 1;
+  double e = 0.0;
+  for (int i = 0; i < atom->nlocal; i++) {
+    const tagint t = atom->tag[i];
+    if (t > ntag || spring[4 * t] == 0.0 || !(atom->mask[i] & groupbit)) continue;
+    e += spring_to(i, spring[4 * t], &spring[4 * t + 1]);
+  }
+  return e;
+}
+
+/* The springs of other fixes, merged again when one of them changed them: the discs on springs
+   anchor their pieces (find_loose), and the Newton matrix is assembled anew. */
+void FixHFRACRelax::update_springs()
+{
+  std::vector<const HFRAC_NS::SpringSource *> src;
+  std::vector<int> versions;
+  for (auto *ifix : modify->get_fix_list())
+    if (auto *s = dynamic_cast<HFRAC_NS::SpringSource *>(ifix)) {
+      src.push_back(s);
+      versions.push_back(s->springs_version());
+    }
+  if (versions == spring_versions) return;
+  spring_versions = versions;
+  spring.clear();
+  for (auto *s : src) {
+    const std::vector<double> &v = s->springs();
+    if (v.size() > spring.size()) spring.resize(v.size(), 0.0);
+    for (size_t t = 0; 4 * t + 3 < v.size(); t++) {
+      const double k = v[4 * t], k0 = spring[4 * t];
+      if (k == 0.0) continue;
+      for (int c = 1; c < 4; c++)
+        spring[4 * t + c] = (k0 * spring[4 * t + c] + k * v[4 * t + c]) / (k0 + k);
+      spring[4 * t] = k0 + k;
+    }
+  }
+  bool any = false;
+  for (size_t t = 0; t < spring.size(); t += 4) any = any || spring[t] != 0.0;
+  if (!any) spring.clear();
+  if (graph_built) find_loose();
+  spring_assemble = true;
 }
 
 // the beam graph and the held discs, gathered anew; every component without a held disc loose
@@ -1355,9 +1418,14 @@ void FixHFRACRelax::find_loose()
   }
   held_tag.assign(ntag + 1, 0);
   for (tagint t : held_all) held_tag[t] = 1;
+  // a disc on a spring of another fix anchors its piece as a held one does
+  for (tagint t = 1; t <= ntag && 4 * t < (tagint) spring.size(); t++)
+    if (spring[4 * t] != 0.0) held_tag[t] = 1;
   // every disc reached from a held one by beams is anchored
   std::vector<char> anchored(held_tag);
-  std::vector<tagint> front(held_all);
+  std::vector<tagint> front;
+  for (tagint t = 1; t <= ntag; t++)
+    if (held_tag[t]) front.push_back(t);
   while (!front.empty()) {
     const tagint t = front.back();
     front.pop_back();

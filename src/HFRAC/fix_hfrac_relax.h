@@ -112,6 +112,15 @@ class FixHFRACRelax : public Fix, public HFRAC_NS::Relaxer {
   double tether;                 // loose tether K (0: loose pieces are held)
   std::vector<double> anchor;    // by tag: x, y, theta where it came loose, and a set flag
   double tether_forces();
+  // springs of other fixes (HFRAC_NS::SpringSource: fix hfrac/confine surround), merged by tag
+  // (4 per tag: k, x, y, theta; several on one disc act as one of their summed stiffness at the
+  // stiffness-weighted anchor, the same forces)
+  std::vector<double> spring;
+  std::vector<int> spring_versions;    // of the sources, when spring was merged
+  bool spring_assemble;                // the Newton matrix lacks the present springs
+  void update_springs();
+  double spring_forces();
+  double spring_to(int i, double k, const double *at);    // one disc's spring; its energy
   void graph_remove(tagint lo, tagint hi);
   void loose_changed();
   inline bool mobile(int i) const;    // in the group and not loose

@@ -41,6 +41,18 @@ namespace HFRAC_NS {
     virtual bool is_loose(tagint tag) const = 0;
   };
 
+  // Springs that tie discs to fixed points (fix hfrac/confine surround). fix hfrac/relax adds
+  // their forces, energy and stiffness, and a disc on a spring anchors its piece of the beam
+  // graph as a held disc does. springs(): 4 entries per tag (the stiffness k, on x and y, and
+  // the anchor's x, y and rotation; k = 0: no spring; k l^2 on the rotation, l the mean bond
+  // length), the same on every rank; springs_version() changes whenever they do.
+  class SpringSource {
+   public:
+    virtual ~SpringSource() noexcept(false) = default;
+    virtual const std::vector<double> &springs() const = 0;
+    virtual int springs_version() const = 0;
+  };
+
 }    // namespace HFRAC_NS
 }    // namespace LAMMPS_NS
 
