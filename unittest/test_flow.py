@@ -135,7 +135,7 @@ def test_confined_well_at_ten_times_its_rate_needs_the_surround(tmp):
     # in.well_stress at 10 times its rate on packing 1: the crack crosses the 30 x 30 sample in
     # step 1, and the tractions alone cannot hold the cut sample (a disc pushed out of the box;
     # without the cavitation floor, loaded discs loose: the confinement's error). With the surround of the rock around it (fix hfrac/confine
-    # surround 2G/R = 0.06, G = 0.51 and R the radius of the sample's area) the cut pieces stay
+    # surround 2G/R = 0.06, G = 0.52 and R the radius of the sample's area) the cut pieces stay
     # on its springs: the run goes on, and at every step the four parts of the average stress
     # (skeleton, pressure forces, held discs, surround) carry the prescribed one (to the
     # strain: 0.5 %), the surround's part growing as the sample opens

@@ -41,6 +41,8 @@ PERFS = [25.0, 35.0, 45.0, 55.0, 65.0, 75.0]
 # the rate for K_m = 0.5 (per wing: each perforation's crack is one wing of a KGD, fed by a sixth
 # of the rate) with the M vertex of one such crack reaching 0.7 H at T_REACH
 K_M = 0.5
+# the lattice's Poisson's ratio with the paper's beam constants (examples/uniaxial: 0.237 +- 0.002)
+NU_LATTICE = 0.237
 T_REACH = 15.0 * math.sqrt(2.0)    # 21.2 (written before as a half-length of 1.4 H at t = 60)
 
 
@@ -67,11 +69,18 @@ def inputs(K_m=K_M):
             "K_m_per_crack": K_m, "syy": syy, "sxx": 0.5 * syy, "physical": phys}
 
 
+def surround_stiffness():
+    """fix hfrac/confine surround for this sample: 2 G / R, the Lame stiffness of an infinite
+    plane of the lattice's shear modulus G around a hole of the sample's area (radius R)."""
+    G = vertical.E_LATTICE / (2.0 * (1.0 + NU_LATTICE))
+    return 2.0 * G / math.sqrt(W * H / math.pi)
+
+
 def wellbore_area():
     return (X1 - X0) * RW + len(PERFS) * 1.0 * (HP - RW)
 
 
-def run(out, seed, np_=1, steps=400, dt=0.5, progress=False, K_m=K_M):
+def run(out, seed, np_=1, steps=400, dt=0.5, progress=False, K_m=K_M, surround=0.0):
     os.makedirs(os.path.join(out, "frames"), exist_ok=True)
     data = os.path.join(out, "hwell.data")
     if not os.path.exists(data):
@@ -80,11 +89,12 @@ def run(out, seed, np_=1, steps=400, dt=0.5, progress=False, K_m=K_M):
         write_data(data, net)
         packing.write_triangles(data + ".triangles", net)
     par = inputs(K_m)
+    par["surround"] = surround
     v = {"data": "hwell.data", "width": W, "height": H, "x0": X0, "x1": X1, "hp": HP, "xa": XA,
          "q": par["q"], "wstore": wellbore_area(), "lam": par["lam"], "km": par["km"],
          "aperture": vertical.APERTURE, "fstore": par["fstore"], "sxx": par["sxx"],
          "syy": par["syy"], "pw0": par["sxx"], "dt": dt, "steps": steps, "ystop": 0.7 * H,
-         "seed": seed, "dump": 10}
+         "seed": seed, "dump": 10, "surround": surround}
     v.update({f"p{k + 1}": x for k, x in enumerate(PERFS)})
     for f in ("breaks.txt", "steps.txt"):
         if os.path.exists(os.path.join(out, f)):
@@ -218,21 +228,26 @@ def main(argv=None):
     ap.add_argument("--steps", type=int, default=400)
     ap.add_argument("--np", type=int, default=1)
     ap.add_argument("--Km", type=float, default=K_M, help=f"K_m of each crack (default {K_M})")
+    ap.add_argument("--surround", default="0",
+                    help="fix hfrac/confine surround: a stiffness, or 'auto' for 2G/R (default 0: "
+                         "the tractions alone)")
     ap.add_argument("--movie", action="store_true")
     ap.add_argument("--progress", action="store_true")
     ap.add_argument("--out", default=os.path.join(os.getcwd(), "horizontal_well"))
     a = ap.parse_args(argv)
+    surround = surround_stiffness() if a.surround == "auto" else float(a.surround)
     for seed in a.seeds:
         out = os.path.join(os.path.abspath(a.out), f"s{seed}")
         print(f"packing seed {seed}, {W:g} x {H:g} (upper half): {out}", flush=True)
         stopped = None
         t0 = time.perf_counter()
         try:
-            wall, par = run(out, seed, a.np, a.steps, progress=a.progress, K_m=a.Km)
+            wall, par = run(out, seed, a.np, a.steps, progress=a.progress, K_m=a.Km,
+                            surround=surround)
         except RuntimeError as e:
             # measured up to where it stopped, with the message in result.json
             stopped = hrun.error_line(str(e))
-            wall, par = time.perf_counter() - t0, inputs(a.Km)
+            wall, par = time.perf_counter() - t0, dict(inputs(a.Km), surround=surround)
             print(f"  stopped: {stopped}", flush=True)
             if not (os.path.exists(os.path.join(out, "steps.txt")) and
                     fracture.frames(os.path.join(out, "frames", "pores"))):
