@@ -138,7 +138,8 @@ def test_confined_well_at_ten_times_its_rate_needs_the_surround(tmp):
     # surround 2G/R = 0.06, G = 0.52 and R the radius of the sample's area) the cut pieces stay
     # on its springs: the run goes on, and at every step the four parts of the average stress
     # (skeleton, pressure forces, held discs, surround) carry the prescribed one (to the
-    # strain: 0.5 %), the surround's part growing as the sample opens
+    # strain: 0.5 %), the surround's part growing as the sample opens; 1 and 2 ranks break the
+    # same beams
     wd = tmp / "stress10"
     net, data = verify.packing(str(wd), 30.0, 30.0, 1, holes=[("circle", 15.0, 15.0, 2.0)])
     text = open(os.path.join(TOP, "examples", "flow", "in.well_stress")).read()
@@ -151,6 +152,11 @@ def test_confined_well_at_ten_times_its_rate_needs_the_surround(tmp):
     assert np.allclose(rows[:, 2] + rows[:, 4] + rows[:, 6] + rows[:, 8], 1e-3, rtol=5e-3)
     assert np.allclose(rows[:, 3] + rows[:, 5] + rows[:, 7] + rows[:, 9], 2e-3, rtol=5e-3)
     assert rows[0, 8] == 0.0 and rows[-1, 8] < -1e-4    # it carries a part once the rock opens
+    # the same breaks on 2 ranks (the springs are tied and applied by tag)
+    br1 = np.loadtxt(wd / "breaks.txt", comments="#", ndmin=2)[:, :3]
+    verify.run(str(wd), head + "variable steps index 6\nvariable surround index 0.06\n" + text, np_=2)
+    br2 = np.loadtxt(wd / "breaks.txt", comments="#", ndmin=2)[:, :3]
+    assert np.array_equal(br1, br2)
 
 
 def mirror_flow_case(wd, half, force="yes"):
