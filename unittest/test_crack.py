@@ -1,6 +1,7 @@
 """A pressurised straight crack against Sneddon, and the lattice's toughness from pre-cut cracks
 (examples/crack/crack.py, issue 11)."""
 import os
+import re
 import sys
 
 import pytest
@@ -66,6 +67,57 @@ def test_toughness_of_another_parameter_set(tmp):
     assert p.returncode == 0, p.stdout[-1500:] + p.stderr[-1500:]
     cal = json.load(open(tmp / "cal" / "crack.json"))["cases"][0]["K_Ic"]
     assert 1.3 < cal / base < 3.0
+
+
+def test_a_crack_the_fluid_has_not_reached_holds_a_void_not_a_suction(tmp):
+    # a crack cut to a = 4 and, 2 bond lengths ahead of its tip, one more cut bond that no
+    # fluid reaches (matrix no: its two pores are in the system, joined to nothing); the crack
+    # pressurised to about 2.5e-3 (unbreakable beams). The tip's field opens the isolated cut.
+    # Without a cavitation floor its fluid keeps its volume, so its pressure falls to a suction
+    # (measured -0.47 of the crack's pressure) that holds it nearly shut (opening 1.3e-4), and
+    # fix hfrac/flow warns of it. With the floor at 0 it holds a void (the fluid lag) and
+    # opens as dry rock would (measured 1.5e-3, 11 times as much): its two pores at the floor,
+    # the void its fracture volume, the opening times a dual edge of about a bond length
+    import math
+    import numpy as np
+    from hfrac.network import write_data
+    from hfrac.packing import pack, write_triangles
+    W, a = 80.0, 4.0
+    net = pack(W, W, seed=1)
+    c = 0.5 * W
+    xy, b = net.xy, net.bonds
+    y1, y2 = xy[b[:, 0], 1] - c, xy[b[:, 1], 1] - c
+    crosses = y1 * y2 < 0
+    xs = np.where(crosses, xy[b[:, 0], 0] - y1 * (xy[b[:, 1], 0] - xy[b[:, 0], 0]) /
+                  np.where(crosses, y2 - y1, 1.0), np.inf) - c
+    cut = crosses & (np.abs(xs) < a)
+    iso = int(np.argmin(np.abs(xs - (a + 2.0))))
+    assert not cut[iso] and 1.5 < xs[iso] - a < 2.5
+    cut[iso] = True
+    net.bonds = b[~cut]
+    data = str(tmp / "crack.data")
+    write_data(data, net, bond_types=np.ones(len(net.bonds), int), n_bond_types=2)
+    write_triangles(data + ".triangles", net)
+    i, j = b[iso] + 1
+    d0 = float(np.linalg.norm(xy[j - 1] - xy[i - 1]))
+    vol = 4.0 * math.pi * 1e-3 * a * a / crack.E_LATTICE
+    opening, log = {}, {}
+    for cav in ("no", "0"):
+        out = tmp / f"cav_{cav}"
+        out.mkdir()
+        _, rows = crack.run_lmp(str(out), data, W, {
+            "q": vol / 1e6, "dt": 1e6, "steps": 0, "matrix": "no", "por": 0.1, "cav": cav,
+            "bc1": crack.UNBREAKABLE.format(seed=1), "bc2": crack.UNBREAKABLE.format(seed=1)})
+        assert rows[-1, 2] > 1e-3    # the crack's pressure
+        pos = {int(r[0]): r[1:3] for r in crack.read_dump(str(out / "final.dump"))}
+        opening[cav] = float(np.linalg.norm(pos[j] - pos[i])) - d0
+        log[cav] = open(out / "log.lammps").read()
+    assert "suction of" in log["no"] and "suction of" not in log["0"]
+    assert opening["0"] > 3.0 * opening["no"] > 0.0
+    m = re.search(r"cavitation: (\d+) nodes at the floor \S+, void \(fluid lag\) (\S+)",
+                  log["0"].split("Loop time")[1])
+    assert int(m.group(1)) == 2
+    assert 0.3 < float(m.group(2)) / opening["0"] < 2.0
 
 
 @pytest.mark.parametrize("seed", [1, 3])

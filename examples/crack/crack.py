@@ -293,7 +293,7 @@ def m_vertex_rate(L, t, E, muQ):
 
 
 def kgd(a0, width, seed, out, K_Ic, steps=40, K_m=None, lam=1e-8, force="cell", uniform=False,
-        matrix_flow="no"):
+        matrix_flow="no", cav="0"):
     """A crack cut to half-length a0, guided along y = centre (only the beams that cross it can
     break, with the paper's constants), fed at a constant rate at its centre, impermeable
     matrix, no confinement; half-length (from the broken beams, mean of the two wings), inlet
@@ -321,7 +321,7 @@ def kgd(a0, width, seed, out, K_Ic, steps=40, K_m=None, lam=1e-8, force="cell", 
     wall, _ = run_lmp(out, data, width, {
         "q": q, "dt": dt, "steps": steps - 1, "force": force, "lam": lam,
         "km": km, "por": 0.1, "bc1": UNBREAKABLE.format(seed=seed), "bc2": bc,
-        "maxiter": 100, "couple": 1e-6, "matrix": matrix_flow})
+        "maxiter": 100, "couple": 1e-6, "matrix": matrix_flow, "cav": cav})
     st = np.loadtxt(os.path.join(out, "steps.txt"), ndmin=2)
     # one row per step (fix print also writes at the setup of each run)
     _, keep = np.unique(st[::-1, 0], return_index=True)
@@ -369,7 +369,7 @@ def kgd(a0, width, seed, out, K_Ic, steps=40, K_m=None, lam=1e-8, force="cell", 
     eLm = [h["L"] / h["L_M"] - 1 for h in late]
     epm = [h["p"] / h["p_M"] - 1 for h in late]
     res = {"case": "kgd", "regime": "toughness" if K_m is None else f"K_m {K_m}", "a0": a0,
-           "uniform_path": uniform, "matrix": matrix_flow,
+           "uniform_path": uniform, "matrix": matrix_flow, "cavitation": cav,
            "width": width, "seed": seed,
            "K_Ic": K_Ic, "E": E_LATTICE, "Q0": q, "mu_prime": mu,
            "K_m": Kp * (E_LATTICE ** 3 * mu * q) ** -0.25,
@@ -432,6 +432,9 @@ def main(argv=None):
     ap.add_argument("--steps", type=int, default=40)
     ap.add_argument("--matrix", default="no", choices=["yes", "no"],
                     help="kgd: fix hfrac/flow matrix (default no: no flow through intact rock)")
+    ap.add_argument("--cav", default="0",
+                    help="kgd: fix hfrac/flow cavitation, the floor of the fluid pressure (default 0: "
+                         "a crack the fluid has not reached holds a void, not a suction), or no")
     ap.add_argument("--Km", type=float, default=None,
                     help="kgd: the dimensionless toughness (default: the toughness regime, about 5)")
     ap.add_argument("--pot", default=None,
@@ -452,7 +455,7 @@ def main(argv=None):
         width = a.width or 40 * a.a[0]
         K = a.K or (K_IC_UNIFORM if a.uniform else K_IC_GUIDED)
         res = kgd(a.a[0], width, a.seed, a.out, K, a.steps, a.Km, force=a.force, uniform=a.uniform,
-                  matrix_flow=a.matrix)
+                  matrix_flow=a.matrix, cav=a.cav)
     print(json.dumps({k: v for k, v in res.items() if k != "cases"}, indent=1))
     print(f"{time.perf_counter() - t:.1f} s -> {a.out}")
 

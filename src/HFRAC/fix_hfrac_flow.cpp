@@ -94,6 +94,8 @@ static constexpr double DAMP_MIN = 1e-2, DAMP_MAX = 1e6, DAMP_GAIN = 0.5;
 // of its value before them
 static constexpr int DAMP_TRY = 8;
 static constexpr double DAMP_SLOW = 0.9;
+// a suction beyond this fraction of the largest pressure is warned of (check_suction)
+static constexpr double SUCTION_WARN = 0.1;
 
 /* ---------------------------------------------------------------------- */
 
@@ -135,6 +137,7 @@ FixHFRACFlow::FixHFRACFlow(LAMMPS *_lmp, int narg, char **arg) :
   newton_floor = 0;
   last_dump = -1;
   cavitation = false;
+  suction_warned = false;
   p_cav = 0.0;
   cav_rounds = 0;
   mirror_dir = -1;
@@ -1186,6 +1189,7 @@ bool FixHFRACFlow::relaxed(int k)
       return true;    // relax under these pressures, then the next sub-step's first solve
     }
     couple_done = true;
+    check_suction();
     return dp > 0.0;    // relax once more under the last pressures (unless they are unchanged)
   }
   if (k + 1 >= couple_max) {
@@ -1587,9 +1591,45 @@ void FixHFRACFlow::end_of_step()
       std::max({std::fabs(inj), std::fabs(out), std::fabs(dm), std::fabs(dv), 1e-300});
   geo_error = std::fabs(inj - out - dm - dv) / scale;
   vg_end = vg;
+  check_suction();
   // the step's files: its last pressures with the geometry and the broken beams it ends with
   // (written at the last solve before, a couple no run's frames missed the breaks of their step)
   if (dump_every && update->ntimestep % dump_every == 0) write_dump();
+}
+
+/* ----------------------------------------------------------------------
+   Without a cavitation floor the fluid can take any tension. A fracture that the fluid does
+   not reach (a beam broken ahead of a tip, joined to no fluid) then keeps its fluid as it
+   opens, its pressure falls to a suction that pulls its faces together, and the beams around
+   it break by rotation, one after another. Measured on the KGD case of examples/crack at 240 x
+   240 (without the floor): two pores of such a crack at -0.11, a hundred times the crack's
+   pressure, put forces of 0.1 on their discs, and 28 beams broke in one step, compressed by up
+   to 7 %; at 360 x 360 one wing ran to three times its length. Warned once, at the first
+   converged state (or step end) with a suction of more than SUCTION_WARN of the largest
+   pressure (a pre-cut crack 2 bond lengths ahead of a pressurised one: 0.47,
+   unittest/test_crack.py; the KGD case above: 105).
+------------------------------------------------------------------------- */
+
+void FixHFRACFlow::check_suction()
+{
+  if (cavitation || suction_warned || !built) return;
+  double pmax = 0.0, pmin = 0.0;
+  int nmin = -1;
+  for (int n = 0; n < npores; n++) {
+    if (row_of_node[n] < 0) continue;    // not in the system (matrix no): no fluid there
+    pmax = std::max(pmax, p[n]);
+    if (p[n] < pmin) pmin = p[n], nmin = n;
+  }
+  for (auto &bd : bnds) pmax = std::max(pmax, bd.value);
+  if (nmin < 0 || !(pmax > 0.0) || pmin >= -SUCTION_WARN * pmax) return;
+  suction_warned = true;
+  if (comm->me == 0)
+    error->warning(FLERR,
+                   "Fix hfrac/flow: at step {} the fluid pressure of the pore at ({:.4g}, "
+                   "{:.4g}) fell to {:.3g}, a suction of {:.2g} times the largest pressure: "
+                   "it pulls a fracture the fluid has not reached shut; use cavitation P "
+                   "where the fluid cannot hold such a tension (see doc: Cavitation)",
+                   update->ntimestep, pore_cx[nmin], pore_cy[nmin], pmin, -pmin / pmax);
 }
 
 // apertures of the broken throats, computed by the owner of the lower-tag disc

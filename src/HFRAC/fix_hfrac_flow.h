@@ -159,6 +159,7 @@ class FixHFRACFlow : public Fix, public HFRAC_NS::RelaxListener {
   double step_error, last_relres;
   int last_iter, nsetup, changed_since_setup, setup_iter, nsolve;
   bool step_open;
+  bool suction_warned;    // the warning of check_suction, once
   double dt_setup;
   double time_assemble, time_gather;    // wall time in this run
 
@@ -200,6 +201,7 @@ class FixHFRACFlow : public Fix, public HFRAC_NS::RelaxListener {
   double conductance(int t) const;
   double node_value(int node) const;
   void write_dump();
+  void check_suction();
 };
 
 }    // namespace LAMMPS_NS
