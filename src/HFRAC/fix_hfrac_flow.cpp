@@ -140,6 +140,9 @@ FixHFRACFlow::FixHFRACFlow(LAMMPS *_lmp, int narg, char **arg) :
   suction_warned = false;
   p_cav = 0.0;
   cav_rounds = 0;
+  cav_kept = 0;
+  cav_kept_void = 0.0;
+  cav_touched = cav_most = 0;
   mirror_dir = -1;
   mirror_bit = 0;
 
@@ -1715,7 +1718,12 @@ double FixHFRACFlow::node_value(int node) const
    node's equation is solved with p held at P by a pin, a storage PIN times its diagonal
    centred on P: the pin's supply pin (P - p) is L. After each solve a free node below P is
    pinned, a pinned node whose L would be negative (its void is filled) is freed, and the
-   system is solved again until the set stands (at most MAX_CAV solves).
+   system is solved again until the set stands. A node changes at most 3 times in a solve (see
+   below), so the rounds end; they are bounded by MAX_CAV plus 3 per node pinned at some point.
+   A pinned node learns that fluid has reached it only once its neighbour is freed: where a
+   fluid front fills a lag of n nodes in one solve, they are freed one per round (the KGD case
+   of examples/crack at 240 x 240, step 39: 19 rounds, and more than 30 at step 27 of 360 x
+   360; the fixed bound of 50 it had stopped both runs).
 ------------------------------------------------------------------------- */
 
 static constexpr double PIN = 1e8;
@@ -1729,6 +1737,8 @@ void FixHFRACFlow::floor_pressures()
   for (int n = 0; n < nnodes; n++) p[n] = std::max(p[n], p_cav);
 }
 static constexpr int MAX_CAV = 50;
+// the largest negative void, of the fluid it holds, of a node kept at the floor after cycling
+static constexpr double CAV_KEPT_MAX = 1e-6;
 
 int FixHFRACFlow::cavitation_update(const std::vector<double> &tdiag)
 {
@@ -1739,15 +1749,42 @@ int FixHFRACFlow::cavitation_update(const std::vector<double> &tdiag)
   // rounding: at the floor itself a node freed and pinned by turns (examples/vertical_well,
   // lowvisc at step 60: one node, 50 solves)
   const double eps = 1e-10 * pscale;
+  // A node pinned a second time stays pinned for the rest of this solve. A node at the floor
+  // with no supply to speak of (p = P and void 0 at once) is pinned when free, its pressure
+  // being below P by more than eps, but then its void, read from the pin's leak of about
+  // 1e-18 of the pressures, has the sign of the solve's rounding there, and it was freed and
+  // pinned by turns: the KGD case of examples/crack at 240 x 240 stopped at step 39, one node
+  // changing in each of 50 solves. Pinned, its void is that rounding (checked below).
+  if (cav_rounds == 0) {
+    cav_flips.assign(nnodes, 0);
+    cav_touched = 0;
+    for (int n = 0; n < nnodes; n++) cav_touched += pin[n] > 0.0;
+  }
   int changed = 0;
   for (int n = 0; n < nnodes; n++) {
     if (!matrixflow && row_of_node[n] < 0) continue;    // not in the system
     if (pin[n] == 0.0 && p[n] < p_cav - eps) {
       pin[n] = PIN * (storage0[n] + beta[n] + tdiag[n] * dt);
       changed++;
+      if (cav_flips[n]++ == 0) cav_touched++;
     } else if (pin[n] > 0.0 && p[n] > p_cav + eps / PIN) {
+      if (cav_flips[n] >= 3) {
+        if (cav_flips[n]++ > 3) continue;
+        // its void, of the fluid it holds (fractures and pores at the pressure scale): the
+        // rounding, or a cycle that this rule must not hide
+        const double v = pin[n] * (p_cav - p[n]) / std::max(vf[n] + storage0[n] * pscale, 1e-300);
+        if (v < -CAV_KEPT_MAX)
+          error->all(FLERR,
+                     "Fix hfrac/flow: the set of nodes at the cavitation pressure cycles at "
+                     "step {}: a node kept at the floor has a void of {:.3g} of its fluid",
+                     update->ntimestep, v);
+        cav_kept++;
+        cav_kept_void = std::min(cav_kept_void, v);
+        continue;
+      }
       pin[n] = 0.0;
       changed++;
+      cav_flips[n]++;
     }
   }
   return changed;
@@ -2023,12 +2060,13 @@ void FixHFRACFlow::solve()
     nrefine += refine_rounds;
     if (!cavitation) break;
     const int changed = cavitation_update(tdiag);
+    cav_most = std::max(cav_most, cav_rounds + 1);
     if (!changed) break;
-    if (cav_rounds + 1 >= MAX_CAV)
+    if (cav_rounds + 1 >= MAX_CAV + 3 * cav_touched)
       error->all(FLERR,
                  "Fix hfrac/flow: the set of nodes at the cavitation pressure did not settle "
                  "in {} solves at step {} ({} changed in the last)",
-                 MAX_CAV, update->ntimestep, changed);
+                 cav_rounds + 1, update->ntimestep, changed);
     changed_since_setup += changed;
     pin_rows();
   }
@@ -2393,8 +2431,10 @@ void FixHFRACFlow::post_run()
     utils::logmesg(lmp,
                    "fix hfrac/flow: cavitation: {} nodes at the floor {:.6g}, void (fluid lag) "
                    "{:.6g} of fracture storage {:.6g}; {} candidates of the floor in Newton "
-                   "steps\n",
-                   npin, p_cav, vol, tot.fracture + vol, newton_floor);
+                   "steps; at most {} solves of a set of nodes at the floor; {} kept at the "
+                   "floor after cycling (void down to {:.3g} of their fluid)\n",
+                   npin, p_cav, vol, tot.fracture + vol, newton_floor, cav_most, cav_kept,
+                   cav_kept_void);
   }
   ncouple = 0;
   couple_most = 0;
@@ -2402,6 +2442,9 @@ void FixHFRACFlow::post_run()
   newton_cut = 0;
   newton_fixed = 0;
   newton_floor = 0;
+  cav_kept = 0;
+  cav_kept_void = 0.0;
+  cav_most = 0;
   ndamped = 0;
   ncuts = 0;
 }
