@@ -141,6 +141,32 @@ def test_kgd_toughness_regime(tmp, seed):
     assert abs(r["L_error_mean_Kprop"]) < 0.3 and abs(r["p_error_mean_Kprop"]) < 0.3
 
 
+def test_kgd_confined(tmp):
+    # --confine 5e-3: the sample and its held rim compressed by the biaxial strain that gives
+    # this stress with the lattice's E' and nu (uniaxial tests, sd 1 %), relaxed before the
+    # injection. The stress reached, measured as the held strips' forces over the width, is
+    # the prescribed one within 3 % (the lattice's E and nu, and a finite random sample's
+    # anisotropy; measured +0.2 % in y, -2 % in x). The vertices take the net pressure p - s_yy
+    # (the crack opens once the fluid exceeds the stress: the first steps' net pressure > 0).
+    # The confinement alone breaks a path beam 18 bond lengths left of the centre (measured):
+    # it is not the fluid's crack, and the half-length, from the cut out through broken beams
+    # within a bond length of each other, leaves it out
+    import numpy as np
+    r = crack.kgd(4.0, 80.0, 1, str(tmp), crack.K_IC_GUIDED, steps=4, confine=5e-3)
+    assert r["confining_stress_yy"] == pytest.approx(5e-3, rel=0.03)
+    assert r["confining_stress_xx"] == pytest.approx(5e-3, rel=0.03)
+    st = np.loadtxt(tmp / "steps.txt", ndmin=2)
+    raw = st[st[:, 0] == 1.0][-1, 1]
+    h = r["history"]
+    assert h[0]["p"] == pytest.approx(raw - r["confining_stress_yy"], rel=1e-12)
+    assert 0.0 < h[0]["p"] < 0.5 * r["confining_stress_yy"]
+    br = np.loadtxt(tmp / "breaks.txt", comments="#", ndmin=2)
+    x = br[:, 4] - 40.0
+    assert np.any((br[:, 0] == 0) & (x < -2.0 * 4.0))    # broken by the confinement alone
+    # the right wing grows; the left stays at the cut (a0 = 4), short of that break
+    assert h[-1]["L"] <= 0.5 * (x.max() + 4.0) < 0.5 * (x.max() - x.min())
+
+
 def test_matrix_no_solves_the_fractures_alone(tmp):
     # fix hfrac/flow matrix no: no flow through intact rock, the system over the fractures'
     # nodes only. On a breaking crack in a matrix of lambda 1e-8 the two differ by the leak-off

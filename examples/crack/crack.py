@@ -36,6 +36,7 @@ IN_CRACK = os.path.join(HERE, "in.crack")
 # the lattice's in-plane Young's modulus with the paper's beam constants (Phi 0): uniaxial
 # tension, 5 seeds, 1.279 +- 0.014 (examples/uniaxial/README.md); E' of the 2D lattice
 E_LATTICE = 1.279
+NU_LATTICE = 0.237    # its Poisson ratio (the same tests)
 UNBREAKABLE = "kn 1.0 0.1 ratio 0.2 epsc 0.5 0 phic 0.5 0 Phi 0.0 seed {seed}"
 # K_Ic of the guided path (case toughness --guided, README.md)
 K_IC_GUIDED = 4.5e-3
@@ -292,8 +293,19 @@ def m_vertex_rate(L, t, E, muQ):
     return ((L / 0.6152) ** 6 * muQ / (E * t ** 4)) ** 0.25
 
 
+def wing(tip, xs, gap=1.0):
+    """The tip of a wing: from the cut's tip, out through the broken path beams whose crossings
+    lie within gap (about a bond length) of the last; a beam broken beyond a wider gap (a
+    microcrack ahead of the tip, or one that a confinement broke) is not the fluid's crack."""
+    for x in np.sort(xs):
+        if x > tip + gap:
+            break
+        tip = max(tip, x)
+    return tip
+
+
 def kgd(a0, width, seed, out, K_Ic, steps=40, K_m=None, lam=1e-8, force="cell", uniform=False,
-        matrix_flow="no", cav="0"):
+        matrix_flow="no", cav="0", confine=0.0):
     """A crack cut to half-length a0, guided along y = centre (only the beams that cross it can
     break, with the paper's constants), fed at a constant rate at its centre, impermeable
     matrix, no confinement; half-length (from the broken beams, mean of the two wings), inlet
@@ -318,17 +330,24 @@ def kgd(a0, width, seed, out, K_Ic, steps=40, K_m=None, lam=1e-8, force="cell", 
         km = lam * P / q / 12.0
     mu = 12.0 * km / lam
     bc = path_coeff(seed, uniform)
+    # confine: a biaxial stress of about this (compression positive), from the strain that
+    # gives it in the lattice (E' and nu of examples/uniaxial); the stress reached is measured
+    # (confine.txt) and taken off the crack's pressure: the net pressure of the vertices
+    conf = confine * (1.0 - NU_LATTICE) / E_LATTICE
     wall, _ = run_lmp(out, data, width, {
         "q": q, "dt": dt, "steps": steps - 1, "force": force, "lam": lam,
         "km": km, "por": 0.1, "bc1": UNBREAKABLE.format(seed=seed), "bc2": bc,
-        "maxiter": 100, "couple": 1e-6, "matrix": matrix_flow, "cav": cav})
+        "maxiter": 100, "couple": 1e-6, "matrix": matrix_flow, "cav": cav, "conf": conf})
+    s_yy = s_xx = 0.0
+    if confine > 0.0:
+        s_yy, s_xx = np.loadtxt(os.path.join(out, "confine.txt"))
     st = np.loadtxt(os.path.join(out, "steps.txt"), ndmin=2)
     # one row per step (fix print also writes at the setup of each run)
     _, keep = np.unique(st[::-1, 0], return_index=True)
     st = st[::-1][keep]
     st = st[st[:, 0] > 0]
     br = np.loadtxt(os.path.join(out, "breaks.txt"), comments="#", ndmin=2)
-    t, p, inj, matrix_stored = st[:, 0], st[:, 1], st[:, 2], st[:, 3]
+    t, p, inj, matrix_stored = st[:, 0], st[:, 1] - s_yy, st[:, 2], st[:, 3]
     c = 0.5 * width
     tip_r, tip_l = cuts[:, 2].max(), -cuts[:, 2].min()
     hist = []
@@ -336,8 +355,7 @@ def kgd(a0, width, seed, out, K_Ic, steps=40, K_m=None, lam=1e-8, force="cell", 
     for k, tk in enumerate(t):
         done = br[br[:, 0] <= step_of[k]] if len(br) else br
         xr = done[:, 4] - c if len(done) else np.array([])
-        lr = max([tip_r] + list(xr[xr > 0]))
-        ll = max([tip_l] + list(-xr[xr < 0]))
+        lr, ll = wing(tip_r, xr[xr > 0]), wing(tip_l, -xr[xr < 0])
         L = 0.5 * (lr + ll)
         Lk, w0k, pk = k_vertex(tk, E_LATTICE, K_Ic, q)
         Lm, w0m, pm = m_vertex(tk, E_LATTICE, mu, q)
@@ -370,6 +388,9 @@ def kgd(a0, width, seed, out, K_Ic, steps=40, K_m=None, lam=1e-8, force="cell", 
     epm = [h["p"] / h["p_M"] - 1 for h in late]
     res = {"case": "kgd", "regime": "toughness" if K_m is None else f"K_m {K_m}", "a0": a0,
            "uniform_path": uniform, "matrix": matrix_flow, "cavitation": cav,
+           "confine": confine, "confining_stress_yy": float(s_yy),
+           "confining_stress_xx": float(s_xx),
+           "t_om": E_LATTICE ** 2 * mu / s_yy ** 3 if s_yy > 0 else None,
            "width": width, "seed": seed,
            "K_Ic": K_Ic, "E": E_LATTICE, "Q0": q, "mu_prime": mu,
            "K_m": Kp * (E_LATTICE ** 3 * mu * q) ** -0.25,
@@ -435,6 +456,9 @@ def main(argv=None):
     ap.add_argument("--cav", default="0",
                     help="kgd: fix hfrac/flow cavitation, the floor of the fluid pressure (default 0: "
                          "a crack the fluid has not reached holds a void, not a suction), or no")
+    ap.add_argument("--confine", type=float, default=0.0,
+                    help="kgd: a biaxial confining stress (compression positive; the vertices "
+                         "then take the net pressure)")
     ap.add_argument("--Km", type=float, default=None,
                     help="kgd: the dimensionless toughness (default: the toughness regime, about 5)")
     ap.add_argument("--pot", default=None,
@@ -455,7 +479,7 @@ def main(argv=None):
         width = a.width or 40 * a.a[0]
         K = a.K or (K_IC_UNIFORM if a.uniform else K_IC_GUIDED)
         res = kgd(a.a[0], width, a.seed, a.out, K, a.steps, a.Km, force=a.force, uniform=a.uniform,
-                  matrix_flow=a.matrix, cav=a.cav)
+                  matrix_flow=a.matrix, cav=a.cav, confine=a.confine)
     print(json.dumps({k: v for k, v in res.items() if k != "cases"}, indent=1))
     print(f"{time.perf_counter() - t:.1f} s -> {a.out}")
 
