@@ -1605,9 +1605,10 @@ void FixHFRACFlow::end_of_step()
    not reach (a beam broken ahead of a tip, joined to no fluid) then keeps its fluid as it
    opens, its pressure falls to a suction that pulls its faces together, and the beams around
    it break by rotation, one after another. Measured on the KGD case of examples/crack at 240 x
-   240 (without the floor): two pores of such a crack at -0.11, a hundred times the crack's
-   pressure, put forces of 0.1 on their discs, and 28 beams broke in one step, compressed by up
-   to 7 %; at 360 x 360 one wing ran to three times its length. Warned once, at the first
+   240 (without the floor, at 2.2 times its rate): two pores of such a crack at -0.11, a
+   hundred times the crack's pressure, put forces of 0.1 on their discs; at its own rate 28
+   beams broke so in one step, compressed by up to 7 %, and at 360 x 360 one wing ran to three
+   times its length. Warned once, at the first
    converged state (or step end) with a suction of more than SUCTION_WARN of the largest
    pressure (a pre-cut crack 2 bond lengths ahead of a pressurised one: 0.47,
    unittest/test_crack.py; the KGD case above: 105).
