@@ -1229,8 +1229,8 @@ bool FixHFRACFlow::relaxed(int k)
   // DAMP_SLOW; then an undamped solve, and Newton steps from it. The answer is accepted only
   // from an undamped solve, by the test above. Measured: the KGD case of examples/crack at
   // 240 x 240 (without the cavitation floor it now has) stopped at step 16 and runs through
-  // with the damping (17 damped solves), not
-  // without it; the vertical well's high case with the calibrated beams (packing seed 1)
+  // with the damping (17 damped solves), not without it; the vertical well's high case with
+  // the calibrated beams (packing seed 1)
   // stopped at step 87 and runs through by the new start alone. Damped from the first stall
   // instead, the low-viscosity case on packing seed 1 stopped at step 44 (its Newton steps
   // alone converge in 42 solves); without the DAMP_TRY test the KGD case of
