@@ -1609,10 +1609,9 @@ void FixHFRACFlow::end_of_step()
    240 (without the floor, at 2.2 times its rate): two pores of such a crack at -0.11, a
    hundred times the crack's pressure, put forces of 0.1 on their discs; at its own rate 28
    beams broke so in one step, compressed by up to 7 %, and at 360 x 360 one wing ran to three
-   times its length. Warned once, at the first
-   converged state (or step end) with a suction of more than SUCTION_WARN of the largest
-   pressure (a pre-cut crack 2 bond lengths ahead of a pressurised one: 0.47,
-   unittest/test_crack.py; the KGD case above: 105).
+   times its length. Warned once, at the first converged state (or step end) with a suction of
+   more than SUCTION_WARN of the largest pressure (a pre-cut crack 2 bond lengths ahead of a
+   pressurised one: 0.47, unittest/test_crack.py; the KGD case above: 105).
 ------------------------------------------------------------------------- */
 
 void FixHFRACFlow::check_suction()
@@ -1751,12 +1750,13 @@ int FixHFRACFlow::cavitation_update(const std::vector<double> &tdiag)
   // rounding: at the floor itself a node freed and pinned by turns (examples/vertical_well,
   // lowvisc at step 60: one node, 50 solves)
   const double eps = 1e-10 * pscale;
-  // A node pinned a second time stays pinned for the rest of this solve. A node at the floor
-  // with no supply to speak of (p = P and void 0 at once) is pinned when free, its pressure
-  // being below P by more than eps, but then its void, read from the pin's leak of about
-  // 1e-18 of the pressures, has the sign of the solve's rounding there, and it was freed and
-  // pinned by turns: the KGD case of examples/crack at 240 x 240 stopped at step 39, one node
-  // changing in each of 50 solves. Pinned, its void is that rounding (checked below).
+  // A node pinned a second time stays pinned for the rest of this solve, so each node changes
+  // at most 3 times and the rounds end. A safeguard: a node at the floor with no supply to
+  // speak of (p = P and void 0 at once) may be pinned when free, its pressure below P by more
+  // than eps, and then read a void, from the pin's leak of about 1e-18 of the pressures, of
+  // the sign of the solve's rounding there, and be freed and pinned by turns (as the lowvisc
+  // node above was before eps). Pinned, its void is that rounding (checked below). No run of
+  // the examples keeps a node (the KGD cases of examples/crack, the vertical well's cases).
   if (cav_rounds == 0) {
     cav_flips.assign(nnodes, 0);
     cav_touched = 0;

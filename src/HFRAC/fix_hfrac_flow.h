@@ -110,7 +110,7 @@ class FixHFRACFlow : public Fix, public HFRAC_NS::RelaxListener {
   int cav_touched;               // nodes pinned at some point of the last solve's rounds
   int cav_most;                  // most rounds of one solve in this run
   bigint cav_kept;               // nodes kept at the floor after cycling, in this run
-  double cav_kept_void;          // the most negative void of such a node, of its volume
+  double cav_kept_void;          // the most negative void of such a node, of its fluid
   int cavitation_update(const std::vector<double> &tdiag);
   void floor_pressures();
   // Coupling (see the .cpp): per node the fracture compliance beta = dV/dp (secant), the
