@@ -167,6 +167,16 @@ def test_kgd_confined(tmp):
     assert h[-1]["L"] <= 0.5 * (x.max() + 4.0) < 0.5 * (x.max() - x.min())
 
 
+@pytest.mark.parametrize("bad", ["-1e-3", "0.2", "nan"])
+def test_kgd_confine_rejects_a_bad_stress(bad, capsys):
+    # a negative stress would be silently ignored, one of 0.1 E' or more compresses the sample
+    # by more than 7.6 % (the box scale would reach 0 at 1.7 E'): a one-line error
+    with pytest.raises(SystemExit):
+        crack.main(["kgd", "--confine", bad])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert "--confine must be >= 0 and below 0.1 E'" in err[-1]
+
+
 def test_matrix_no_solves_the_fractures_alone(tmp):
     # fix hfrac/flow matrix no: no flow through intact rock, the system over the fractures'
     # nodes only. On a breaking crack in a matrix of lambda 1e-8 the two differ by the leak-off

@@ -308,7 +308,8 @@ def kgd(a0, width, seed, out, K_Ic, steps=40, K_m=None, lam=1e-8, force="cell", 
         matrix_flow="no", cav="0", confine=0.0):
     """A crack cut to half-length a0, guided along y = centre (only the beams that cross it can
     break, with the paper's constants), fed at a constant rate at its centre, impermeable
-    matrix, no confinement; half-length (from the broken beams, mean of the two wings), inlet
+    matrix, no confinement (confine > 0: a biaxial stress, reached before the injection; the
+    vertices take the net pressure); half-length (from the broken beams, mean of the two wings), inlet
     opening and pressure against time, against the K vertex with the toughness K_Ic measured
     on the same kind of path (case toughness --guided) and against the M vertex. K_m None: the
     toughness regime (fracture conductance lambda / kmatrix 1e10, K_m about 5); else the rate
@@ -465,6 +466,9 @@ def main(argv=None):
                     help="toughness: the beams of potentials/POT.hfrac (default the paper's constants)")
     ap.add_argument("--out", default="crack_out")
     a = ap.parse_args(argv)
+    if not 0.0 <= a.confine < 0.1 * E_LATTICE:
+        ap.error(f"--confine must be >= 0 and below 0.1 E' = {0.1 * E_LATTICE:g} (a strain of "
+                 f"7.6 %), not {a.confine:g}")
     if a.pot:
         if a.case != "toughness" or a.uniform:
             ap.error("--pot is for the toughness case without --uniform")
