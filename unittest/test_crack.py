@@ -172,7 +172,7 @@ def test_kgd_confine_rejects_a_bad_stress(bad, capsys):
     # a negative stress would be silently ignored, one of 0.1 E' or more compresses the sample
     # by more than 7.6 % (the box scale would reach 0 at 1.7 E'): a one-line error
     with pytest.raises(SystemExit):
-        crack.main(["kgd", "--confine", bad])
+        crack.main(["kgd", f"--confine={bad}"])
     err = capsys.readouterr().err.strip().splitlines()
     assert "--confine must be >= 0 and below 0.1 E'" in err[-1]
 
