@@ -1723,8 +1723,8 @@ double FixHFRACFlow::node_value(int node) const
    below), so the rounds end; they are bounded by MAX_CAV plus 3 per node pinned at some point.
    A pinned node learns that fluid has reached it only once its neighbour is freed: where a
    fluid front fills a lag of n nodes in one solve, they are freed one per round (the KGD case
-   of examples/crack at 240 x 240: up to 74 rounds; the fixed bound of 50 it had stopped that
-   run at step 39, and the 360 x 360 one at step 27).
+   of examples/crack at 240 x 240: up to 74 rounds, 122 at 360 x 360 on packing 2; the fixed
+   bound of 50 it had stopped the first at step 39, and the 360 x 360 one at step 27).
 ------------------------------------------------------------------------- */
 
 static constexpr double PIN = 1e8;
