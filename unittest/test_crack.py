@@ -141,6 +141,22 @@ def test_kgd_toughness_regime(tmp, seed):
     assert abs(r["L_error_mean_Kprop"]) < 0.3 and abs(r["p_error_mean_Kprop"]) < 0.3
 
 
+def test_kgd_far_in_the_toughness_regime(tmp):
+    # K_m 50, a decade above the toughness regime's 5: the viscosity then dissipates nothing,
+    # and the crack follows the K vertex as at the default K_m, within the same stick-slip
+    # bounds. The rate is the K vertex's (its length at the end is lmax): the M vertex's
+    # alone, used before for every --Km, left the K vertex at 1.3 bond lengths, inside the cut,
+    # and nothing broke. Measured on seed 4: the same 19 beams as at K_m 5, errors against the
+    # vertex with K_prop -14.7 % / +5.5 % (K_m 5: -14.6 % / +5.6 %)
+    r = crack.kgd(4.0, 80.0, 1, str(tmp), crack.K_IC_GUIDED, steps=20, K_m=50.0)
+    assert r["K_m"] == pytest.approx(50.0, rel=1e-9)
+    h = r["history"]
+    assert h[-1]["L_K"] == pytest.approx(0.3 * 0.5 * 80.0, rel=1e-6)
+    assert h[-1]["broken"] >= 10 and h[-1]["L"] > 1.5 * 4.0
+    assert 1.0 * crack.K_IC_GUIDED < r["K_prop"] < 2.0 * crack.K_IC_GUIDED
+    assert abs(r["L_error_mean_Kprop"]) < 0.3 and abs(r["p_error_mean_Kprop"]) < 0.3
+
+
 def test_kgd_confined(tmp):
     # --confine 5e-3: the sample and its held rim compressed by the biaxial strain that gives
     # this stress with the lattice's E' and nu (uniaxial tests, sd 1 %), relaxed before the

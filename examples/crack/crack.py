@@ -313,8 +313,10 @@ def kgd(a0, width, seed, out, K_Ic, steps=40, K_m=None, lam=1e-8, force="cell", 
     opening and pressure against time, against the K vertex with the toughness K_Ic measured
     on the same kind of path (case toughness --guided) and against the M vertex. K_m None: the
     toughness regime (fracture conductance lambda / kmatrix 1e10, K_m about 5); else the rate
-    and viscosity mu' = 12 kmatrix fstore / lambda that give this K_m (with K_Ic) and an M
-    vertex reaching the same length at the end."""
+    and viscosity mu' = 12 kmatrix fstore / lambda that give this K_m (with K_Ic) and the same
+    length at the end for the vertex of the shorter crack (the M vertex up to K_m of about 2,
+    the K vertex above: a rate set by the M vertex alone left the K vertex short of the cut at
+    K_m 50, and nothing broke)."""
     out = os.path.abspath(out)
     os.makedirs(out, exist_ok=True)
     data, cuts, xy0, bond = cracked_packing(out, width, a0, seed, guided=True)
@@ -322,12 +324,15 @@ def kgd(a0, width, seed, out, K_Ic, steps=40, K_m=None, lam=1e-8, force="cell", 
     lmax = 0.3 * 0.5 * width
     dt = 1.0
     Kp = 4.0 * math.sqrt(2.0 / math.pi) * K_Ic
+    # the rate at which the K vertex reaches lmax at the end
+    q_K = 2.0 * math.sqrt(math.pi) * K_Ic * lmax ** 1.5 / E_LATTICE / (steps * dt)
     if K_m is None:
         km = lam * 1e-10
-        q = 2.0 * math.sqrt(math.pi) * K_Ic * lmax ** 1.5 / E_LATTICE / (steps * dt)
+        q = q_K
     else:
         P = (Kp / K_m) ** 4 / E_LATTICE ** 3    # mu' Q0
-        q = m_vertex_rate(lmax, steps * dt, E_LATTICE, P)
+        # the higher rate of the two vertices: the shorter vertex reaches lmax
+        q = max(m_vertex_rate(lmax, steps * dt, E_LATTICE, P), q_K)
         km = lam * P / q / 12.0
     mu = 12.0 * km / lam
     bc = path_coeff(seed, uniform)
@@ -363,6 +368,10 @@ def kgd(a0, width, seed, out, K_Ic, steps=40, K_m=None, lam=1e-8, force="cell", 
         hist.append({"t": float(tk), "L": float(L), "p": float(p[k]), "L_K": Lk, "p_K": pk,
                      "w0_K": w0k, "L_M": Lm, "p_M": pm, "w0_M": w0m, "broken": int(st[k, 5]),
                      "leak_fraction": float(matrix_stored[k] / max(inj[k], 1e-300))})
+    if hist[-1]["broken"] == 0:
+        print(f"kgd: no beam broke in {steps} steps (the pressure {hist[-1]['p']:.3g} stayed "
+              f"below the cut's critical one): no errors against the vertices; inject longer "
+              f"(--steps)", file=sys.stderr)
     xs, w, _ = openings(out, cuts, xy0)
     w_inlet = float(np.mean(w[np.abs(xs) < 1.0]))
     # the toughness the crack propagates against: K_I = p sqrt(pi L) in the states that the
