@@ -202,6 +202,27 @@ def test_the_python_driver_runs_the_scene(tmp_path):
     assert res["pattern"]["step"] == len(st) and res["pattern"]["broken"] == len(br)
 
 
+def test_creeping_newton_steps_give_way_to_damped_ones(tmp_path):
+    """A decade below the scene's K_m (vertical.py --Km 0.1), the low-viscosity case on the
+    60 x 60 packing seed 7: in step 7, after 74 breaks, a relaxation's Newton steps crept at
+    residual 0.53, each lower by 0.01-0.3 % (the disc of the largest residual held by 2 beams
+    under a pressure force of 2.45 f_ref) and the run stopped at maxiter 50; with maxiter 1000
+    it needed 259 iterations. After 3 such steps in a row damped steps judged by the potential
+    are taken (doc: fix hfrac/relax, Newton): 81 iterations. With maxiter 150 the run goes
+    through step 7, every relaxation at its tolerance (else it stops), damped steps taken, and
+    the fluid balances."""
+    out = os.path.join(str(tmp_path), "creep")
+    vertical.run_case(out, "lowvisc", 60.0, 7, steps=7, extra={"maxiter": 150}, K_m_high=0.1)
+    st = fracture.read_steps(os.path.join(out, "steps.txt"))
+    assert st[-1, 0] == pytest.approx(7 * 0.5)
+    assert st[-1, 5] > 136    # the 136 beams of step 6, and step 7's avalanche
+    with open(os.path.join(out, "log.lammps")) as f:
+        log = f.read()
+    assert int(re.findall(r"(\d+) damped Newton steps", log)[-1]) > 0
+    inj, stored, frac = st[:, 2], st[:, 3], st[:, 4]
+    assert np.max(np.abs(inj - stored - frac)) <= 1e-9 * inj.max()
+
+
 @pytest.fixture(scope="module")
 def s3(tmp_path_factory):
     """The high case on the 100 x 100 packing seed 3 to step 34 (about 35 s), with couple

@@ -68,6 +68,17 @@ static constexpr double TRACK = 3e-3;    // TRACK_REL: hfrac_newton.h
    halvings of each damped step, and the range of the damping factor mu */
 static constexpr int NHALF = 11, NHALF_DAMPED = 4, NHALF_ASCENT = 2;
 static constexpr double MU0 = 1e-4, MU_MAX = 1e4;
+/* Creeping Newton steps: after NCREEP accepted Newton steps in a row that each lowered the
+   residual by less than 1 - CREEP, the next iteration takes damped steps (judged by the
+   potential) first, as after a Newton step that found no decrease. Measured on the vertical
+   well of examples/vertical_well at K_m 0.1 (vertical.py --Km 0.1, lowvisc, packing seed 7,
+   60 x 60, step 7, after 74 breaks in the step): the Newton steps crept at residual 0.53 (the
+   disc of the largest residual held by 2 beams under a pressure force of 2.45 f_ref, each
+   step 0.01-0.3 % lower, the steps cut by the line search) and the relaxation needed 259
+   iterations; with this rule 81. The examples' references are unchanged (vertical well, three
+   cases on packing seed 1; compression, seed 1: the same breaks). */
+static constexpr int NCREEP = 3;
+static constexpr double CREEP = 0.99;
 // energy line search: sufficient decrease, and the relative change of the energy below which
 // it is rounding (the sum of squares judges then)
 static constexpr double ARMIJO = 1e-4, ENERGY_ROUND = 1e-12;
@@ -907,6 +918,7 @@ int FixHFRACRelax::relax_newton()
   // its rate, a Newton step lowering |F|^2 and a damped one lowering Pi in turn, 400
   // iterations at residual 0.8)
   bool energy_mode = false;
+  int ncreep = 0;    // Newton steps in a row that lowered the residual by less than 1 - CREEP
   for (; it < maxiter && resid > tol; it++) {
     // residual forces and torques, and the stiffness elements, on rank 0
     res_loc.clear();
@@ -1014,8 +1026,14 @@ int FixHFRACRelax::relax_newton()
     double fdu = 0.0;
     if (me == 0) fdu = rhs.dot(du);
     MPI_Bcast(&fdu, 1, MPI_DOUBLE, 0, world);
-    int accepted =
-        line_search(duvec, resid, fdu > 0.0 ? NHALF : NHALF_ASCENT, assemble, energy_mode);
+    const double resid_in = resid;
+    const bool creeping = ncreep >= NCREEP;
+    std::vector<double> du_newton;
+    if (creeping) du_newton = duvec;
+    int accepted = creeping
+        ? 0
+        : line_search(duvec, resid, fdu > 0.0 ? NHALF : NHALF_ASCENT, assemble, energy_mode);
+    bool damped_step = false;
     for (double mu = MU0; !accepted && mu <= MU_MAX; mu *= 10.0) {
       int ok = 0;
       if (me == 0) {
@@ -1028,8 +1046,12 @@ int FixHFRACRelax::relax_newton()
       MPI_Bcast(duvec.data(), 3 * nmobile, MPI_DOUBLE, 0, world);
       accepted = line_search(duvec, resid, NHALF_DAMPED, assemble, true);
       ndamped++;
-      if (accepted) energy_mode = true;
+      if (accepted) energy_mode = damped_step = true;
     }
+    if (!accepted && creeping)    // no damped step found a decrease: the Newton step after all
+      accepted =
+          line_search(du_newton, resid, fdu > 0.0 ? NHALF : NHALF_ASCENT, assemble, energy_mode);
+    ncreep = (accepted && !damped_step && resid > CREEP * resid_in) ? ncreep + 1 : 0;
     if (!accepted) {
       stalled = true;
       break;
