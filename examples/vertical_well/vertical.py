@@ -302,6 +302,8 @@ def main(argv=None):
     ap.add_argument("--pot", default="huang2013",
                     help="parameter set in potentials/ (default huang2013; the rates, K_m and the "
                          "physical equivalent are computed from huang2013's measured E' and K_Ic)")
+    ap.add_argument("--hold", default="hold",
+                    help='loose pieces: hold (default) or "tether K" (fix hfrac/relax loose)')
     ap.add_argument("--scheme", default="coupled", choices=sorted(SCHEMES),
                     help="coupled (default) or the paper's staggered scheme (README)")
     ap.add_argument("--movie", action="store_true", help="write growth.mp4 (needs ffmpeg)")
@@ -326,7 +328,7 @@ def main(argv=None):
             failed = None
             try:
                 wall, par = run_case(out, case, a.width, seed, a.np, a.steps, a.dt, a.progress,
-                                     a.matrix, extra=dict(SCHEMES[a.scheme], pot=a.pot),
+                                     a.matrix, extra=dict(SCHEMES[a.scheme], pot=a.pot, hold=a.hold),
                                      K_m_high=a.Km)
             except RuntimeError as e:
                 # a run that stops with an error is reported, with its message, and the others
