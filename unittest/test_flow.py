@@ -2,6 +2,7 @@
 coupled loop, forces, restart and errors."""
 import math
 import os
+import re
 import sys
 
 import numpy as np
@@ -102,11 +103,18 @@ def test_well_at_ten_and_twenty_times_its_rate(tmp, seed, q, steps):
 
 
 def test_well_at_ten_times_its_rate_needs_the_floor(tmp):
-    # without the floor the crack's pores are sucked to -0.05 (50 times the wellbore pressure,
-    # in tension) and the coupling's iterates push a disc past what its beams carry: a
-    # relaxation of step 1 stops above its tolerance (measured 3.4e-8 against tol 1e-8)
-    with pytest.raises(RuntimeError, match="relaxation at step 1 "):
+    # without the floor the crack's pores are sucked to a suction (the warning: 0.41 times the
+    # largest pressure), and the run stops in step 1. Before the relaxation's damped steps
+    # after creeping Newton steps (doc: fix hfrac/relax), the coupling's iterates pushed a disc
+    # past what its beams carry and a relaxation stopped above its tolerance (3.4e-8 against
+    # tol 1e-8); now the relaxations converge and the coupling cycles between the crack open and
+    # shut (changes of 0.80 of the pressures after 100 solves and 6 cuts), as it did before with
+    # the relaxation's maxiter at 100 (doc: fix hfrac/flow, Coupling)
+    with pytest.raises(RuntimeError) as e:
         verify.balance(str(tmp), seed=3, q=1.5e-3, steps=2, name="nofloor", cav="no")
+    assert re.search(r"(relaxation|coupling with the relaxation did not converge) at step 1",
+                     str(e.value))
+    assert "suction of" in str(e.value)
 
 
 def test_confined_well_holds_the_stress_while_fracturing(tmp):
