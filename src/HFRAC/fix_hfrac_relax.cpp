@@ -524,7 +524,7 @@ int FixHFRACRelax::relax()
     if (method == FIRE) return relax_fire();
     return relax_cg();
   };
-  int it = run_method();
+  int it = run_method(), last_it = it;
   // Coupling: a listener whose loads depend on the geometry (fix hfrac/flow's pressures)
   // updates them after each relaxation that reached tol; relax again under the new loads until
   // none changes them (each listener tests its own convergence and stops the run if it fails)
@@ -536,7 +536,8 @@ int FixHFRACRelax::relax()
       if (auto *l = dynamic_cast<RelaxListener *>(ifix)) again = l->relaxed(k) || again;
     if (!again) break;
     step_couple++;
-    it += run_method();
+    last_it = run_method();
+    it += last_it;
   }
   step_iter += it;
   // No beam is removed from a state out of equilibrium: its worst beam would be chosen by
@@ -559,18 +560,22 @@ int FixHFRACRelax::relax()
     const std::string where = fmt::format(
         "largest on atom {}: {} beams left, external load {:.3g} f_ref{}", worst_tag, (int) all[0],
         all[1], step_breaks ? fmt::format(", after {} beams broke in this step", step_breaks) : "");
+    // the iterations of the relaxation that stopped, and of the coupling's relaxations with it
+    const std::string iters = it > last_it
+        ? fmt::format("{} iterations ({} with the coupling's relaxations before it)", last_it, it)
+        : fmt::format("{} iterations", it);
     if (unconverged_error)
       error->all(FLERR, Error::NOLASTLINE,
                  "Fix hfrac/relax: relaxation at step {} stopped at residual {:.3g} > tol {:.3g} "
-                 "after {} iterations ({}; {}); no beam is removed from a state out of "
-                 "equilibrium (see doc: unconverged)",
-                 update->ntimestep, last_residual, tol, it, cause, where);
+                 "after {} ({}; {}); no beam is removed from a state out of equilibrium (see "
+                 "doc: unconverged)",
+                 update->ntimestep, last_residual, tol, iters, cause, where);
     nunbalanced++;
     if (comm->me == 0)
       error->warning(FLERR,
-                     "Fix hfrac/relax stopped at residual {:.3g} > tol {:.3g} after {} "
-                     "iterations ({}; step {}, {}); no beam removed from it",
-                     last_residual, tol, it, cause, update->ntimestep, where);
+                     "Fix hfrac/relax stopped at residual {:.3g} > tol {:.3g} after {} ({}; "
+                     "step {}, {}); no beam removed from it",
+                     last_residual, tol, iters, cause, update->ntimestep, where);
   }
   return it;
 }
