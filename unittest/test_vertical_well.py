@@ -202,6 +202,21 @@ def test_the_python_driver_runs_the_scene(tmp_path):
     assert res["pattern"]["step"] == len(st) and res["pattern"]["broken"] == len(br)
 
 
+def test_a_sealed_well_is_reported():
+    # the high case a decade below its K_m on packing 4 (60 x 60): at t = 200 the wellbore
+    # holds 9.48 of the 10.27 injected (92 %) at a pressure of 0.754; the scene's own runs hold
+    # 11-43 % (high on packing 1: 24 %); a run that reaches its stop radius right after
+    # breakdown (the high case at K_m 0.1 on packing 6, t = 2.5) holds most of it, at 9.5e-3
+    def res(wellbore, injected, p):
+        return {"efficiency": {"wellbore": wellbore, "injected": injected},
+                "wellbore_pressure": {"p": [0.0, p]}}
+    msg = vertical.sealed_well(res(9.48, 10.27, 0.754))
+    assert msg.startswith("92 % of the injected fluid") and "754 times" in msg
+    assert vertical.sealed_well(res(0.24, 1.0, 4.7e-3)) is None
+    assert vertical.sealed_well(res(0.9, 1.0, 9.5e-3)) is None
+    assert vertical.sealed_well(res(0.0, 0.0, 0.0)) is None
+
+
 def test_creeping_newton_steps_give_way_to_damped_ones(tmp_path):
     """A decade below the scene's K_m (vertical.py --Km 0.1), the low-viscosity case on the
     60 x 60 packing seed 7: in step 7, after 74 breaks, a relaxation's Newton steps crept at

@@ -137,6 +137,22 @@ def write_json(path, obj):
         json.dump(obj, f, indent=1)
 
 
+def sealed_well(res, share=0.8, times=20.0):
+    """A warning where the fluid stays in the wellbore: more than share of the injected volume
+    there at the end, at a pressure above times the confining stress; None otherwise. At K_m 1
+    the wellbore holds 11-43 % at the end, at most 7.6 times the stress. Seen a decade below
+    the scene's K_m, where the discs around the well come loose and, held, seal it (README, A
+    decade either side of K_m: 89-94 % at 380-760 times the stress; a run that reaches its stop
+    radius right after breakdown holds most of its fluid in the wellbore too, at 9.5 times)."""
+    e = res["efficiency"]
+    p = res["wellbore_pressure"]["p"][-1]
+    if not (e["injected"] > 0.0 and e["wellbore"] > share * e["injected"] and p > times * S_CONF):
+        return None
+    return (f"{100.0 * e['wellbore'] / e['injected']:.0f} % of the injected fluid is still in the wellbore "
+            f"at the end, its pressure {p:.3g} ({p / S_CONF:.0f} times the confining stress): the "
+            f"fractures do not take it (README, A decade either side of K_m)")
+
+
 def analyse(out, case, width, seed, wall, par, np_=1, failed=None):
     """Measures of a run at its last frame, written to result.json (failed: the error that
     stopped it)."""
@@ -171,6 +187,9 @@ def analyse(out, case, width, seed, wall, par, np_=1, failed=None):
                          "injected": eff["injected"][-1]}
     res["wellbore_pressure"] = {"time": st[:, 0].tolist(), "p": st[:, 1].tolist(),
                                 "broken": st[:, 5].astype(int).tolist()}
+    warning = sealed_well(res)
+    if warning:
+        res["warning"] = warning
     write_json(os.path.join(out, "result.json"), res)
     return res
 
@@ -348,6 +367,8 @@ def main(argv=None):
                   f"each), radius {p['radius']:.1f}, {p['tips']} tips, {p['branch_points']} branch "
                   f"points, D = {p['box_dimension']:.2f}, breakdown pressure "
                   f"{res['pressures']['breakdown']:.3g}; pictures in {out}", flush=True)
+            if res.get("warning"):
+                print(f"  warning: {res['warning']}", flush=True)
             results.append(res)
     summ = summary(results)
     os.makedirs(a.out, exist_ok=True)
