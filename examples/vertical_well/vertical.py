@@ -148,9 +148,10 @@ def sealed_well(res, share=0.8, times=20.0):
     p = res["wellbore_pressure"]["p"][-1]
     if not (e["injected"] > 0.0 and e["wellbore"] > share * e["injected"] and p > times * S_CONF):
         return None
-    return (f"{100.0 * e['wellbore'] / e['injected']:.0f} % of the injected fluid is still in the wellbore "
-            f"at the end, its pressure {p:.3g} ({p / S_CONF:.0f} times the confining stress): the "
-            f"fractures do not take it (README, A decade either side of K_m)")
+    share_end = 100.0 * e["wellbore"] / e["injected"]
+    return (f"{share_end:.0f} % of the injected fluid is still in the wellbore at the end, its "
+            f"pressure {p:.3g} ({p / S_CONF:.0f} times the confining stress): the fractures do "
+            f"not take it (README, A decade either side of K_m)")
 
 
 def analyse(out, case, width, seed, wall, par, np_=1, failed=None):
@@ -347,7 +348,8 @@ def main(argv=None):
             failed = None
             try:
                 wall, par = run_case(out, case, a.width, seed, a.np, a.steps, a.dt, a.progress,
-                                     a.matrix, extra=dict(SCHEMES[a.scheme], pot=a.pot, hold=a.hold),
+                                     a.matrix,
+                                     extra=dict(SCHEMES[a.scheme], pot=a.pot, hold=a.hold),
                                      K_m_high=a.Km)
             except RuntimeError as e:
                 # a run that stops with an error is reported, with its message, and the others
