@@ -75,8 +75,8 @@ static constexpr double MU0 = 1e-4, MU_MAX = 1e4;
    60 x 60, step 7, after 74 breaks in the step): the Newton steps crept at residual 0.53 (the
    disc of the largest residual held by 2 beams under a pressure force of 2.45 f_ref, each
    step 0.01-0.3 % lower, the steps cut by the line search) and the relaxation needed 259
-   iterations; with this rule 81. The examples' references are unchanged (vertical well, three
-   cases on packing seed 1; compression, seed 1: the same breaks). */
+   iterations; with this rule 81. The examples' references rerun with it are unchanged (doc:
+   Creeping steps). */
 static constexpr int NCREEP = 3;
 static constexpr double CREEP = 0.99;
 // energy line search: sufficient decrease, and the relative change of the energy below which
