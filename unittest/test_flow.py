@@ -474,11 +474,27 @@ def test_requires_beam_bonds(tmp):
     assert "requires bond_style hfrac/beam" in err, err
 
 
-def test_solver_failure_stops(tmp):
+def test_a_failed_solve_falls_back_to_a_direct_one(tmp):
+    # maxiter 1: PCG fails, with the kept AMG setup and with a new one; the direct solve it
+    # falls back to must give the pressures of a converged PCG run (tol 1e-12 on a system of
+    # condition ~1e2-1e3: 1e-9 of the largest pressure), and the log must say so
     net, data = verify.packing(str(tmp), 20.0, 20.0, 1)
-    err = lammps_error(verify.header(data) + "timestep 0.1\n"
-                       "fix f all hfrac/flow source 10 10 1 tol 1e-14 maxiter 1\nrun 1\n", tmp)
-    assert "the PCG solve failed" in err and "after 1 iterations" in err, err
+    p = {}
+    for name, extra in (("pcg", ""), ("direct", " maxiter 1")):
+        verify.run(str(tmp / name), verify.header(data) + "timestep 0.1\n"
+                   f"fix f all hfrac/flow source 10 10 1 tol 1e-12{extra} dump 5 p\nrun 5\n")
+        log = open(tmp / name / "log.lammps").read()
+        p[name] = np.loadtxt(tmp / name / "p.5.pores")[:, 2]
+        m = re.search(r"(\d+) solves, \d+ AMG setups, \d+ refinement solves, \d+ solves retried "
+                      r"with a new setup, (\d+) solved directly", log)
+        assert m, log
+        nsolve, ndirect = int(m.group(1)), int(m.group(2))
+        if name == "pcg":
+            assert ndirect == 0
+        else:
+            assert ndirect == nsolve >= 5
+            assert "PCG solve failed at step 1" in log and "solved directly instead" in log
+    assert np.abs(p["pcg"] - p["direct"]).max() < 1e-9 * np.abs(p["pcg"]).max()
 
 
 def test_gmres_matches_pcg(tmp):

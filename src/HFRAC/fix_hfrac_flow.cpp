@@ -83,6 +83,11 @@ static constexpr int VERIFY_MAX = 4000;    // largest system the verify keyword 
 // refinements of one pressure solve, at most (measured: at most 9 on the isolated case of
 // examples/flow at contrast 1e14; 0-18 in a whole in.well run on packing seeds 1-10)
 static constexpr int MAX_REFINE = 50;
+
+struct FixHFRACFlow::DirectFactor {
+  Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> ldlt;
+};
+
 // a node's secant compliance is updated only where its pressure moved by more than this
 // fraction of the largest pressure (else the quotient is rounding)
 static constexpr double SECANT_DP = 1e-9;
@@ -381,7 +386,7 @@ void FixHFRACFlow::init()
     error->all(FLERR,
                "Fix hfrac/flow matrix no: no node is reachable by fluid (no source, rate "
                "boundary or broken throat)");
-  time_assemble = time_gather = 0.0;    // post_run reports each run
+  time_assemble = time_gather = time_direct = 0.0;    // post_run reports each run
 }
 
 void FixHFRACFlow::setup(int vflag)
@@ -1354,7 +1359,7 @@ void FixHFRACFlow::newton_step(const std::vector<double> &x)
     int its;
     double rr;
     std::string msg;
-    solver->solve(b, y, its, rr, msg);
+    solve_scaled(b, y, its, rr, msg);
     for (int r = 0; r < nrow; r++) mine[r] = y[r] / std::sqrt(diag_last[node_of_row[ilower + r]]);
     const auto all = allgatherv(mine, MPI_DOUBLE, world);
     out.assign(nnodes, 0.0);
@@ -1928,35 +1933,13 @@ void FixHFRACFlow::solve()
   for (cav_rounds = 0;; cav_rounds++) {
     // my rows, scaled to unit diagonal: D^-1/2 A D^-1/2 y = D^-1/2 b, p = D^-1/2 y
     const int nrow = iupper - ilower + 1;
-    std::vector<int> rowptr(nrow + 1, 0), cols;
+    std::vector<int> rowptr, cols;
     std::vector<double> vals, b(nrow), y(nrow);
-    std::vector<std::pair<int, double>> entries;
+    scaled_rows(ilower, iupper, T, diag, rowptr, cols, vals);
+    direct.reset();    // a factor of the matrix before
     for (int r = 0; r < nrow; r++) {
       const int n = node_of_row[ilower + r];
       const double sn = 1.0 / std::sqrt(diag[n]);
-      entries.assign(1, {ilower + r, 1.0});
-      for (int k = node_throat_ptr[n]; k < node_throat_ptr[n + 1]; k++) {
-        const Throat &th = throats[node_throat[k]];
-        const int other = (th.a == n) ? th.b : th.a;
-        if (other < 0 || row_of_node[other] < 0) continue;    // outside, or not in the system
-        entries.emplace_back(row_of_node[other], -T[node_throat[k]] * sn / std::sqrt(diag[other]));
-      }
-      // one entry per column: a pore with two edges on a wellbore has two throats to its node,
-      // and hypre's SetValues keeps only the last of two entries in one column (this dropped a
-      // throat of such pores from the matrix before: 3 % residuals in in.well)
-      std::sort(entries.begin(), entries.end(),
-                [](const std::pair<int, double> &a, const std::pair<int, double> &b) {
-                  return a.first < b.first;
-                });
-      for (size_t q = 0; q < entries.size(); q++) {
-        if (q > 0 && entries[q].first == entries[q - 1].first) {
-          vals.back() += entries[q].second;
-          continue;
-        }
-        cols.push_back(entries[q].first);
-        vals.push_back(entries[q].second);
-      }
-      rowptr[r + 1] = cols.size();
       b[r] = rhs[n] * sn;
       y[r] = p[n] / sn;
     }
@@ -1991,12 +1974,28 @@ void FixHFRACFlow::solve()
       MPI_Allreduce(&err, &anyerr, 1, MPI_INT, MPI_MAX, world);
     }
     if (setup) setup_iter = last_iter;
-    if (anyerr)
-      error->all(FLERR,
-                 "Fix hfrac/flow: the {} solve failed at step {} ({}): relative residual {:.3g} "
-                 "after {} iterations, tol {:.3g}",
-                 method == LinearSolver::PCG ? "PCG" : "GMRES", update->ntimestep, msg, last_relres,
-                 last_iter, tol);
+    // a solve that fails with a new preconditioner too falls back to a direct one: every
+    // rank factors the whole scaled matrix (Eigen's simplicial LDL^T; the same on any rank
+    // count), kept for this matrix's refinements and linear responses. Seen in the paper's
+    // scheme (examples/vertical_well, half rate on packings 2 and 3): PCG after a new AMG
+    // setup stalled at a relative residual of 3.8e-8 against tol 1e-12 and stopped the run
+    if (anyerr) {
+      const std::string why = fmt::format("{}: relative residual {:.3g} after {} iterations", msg,
+                                          last_relres, last_iter);
+      if (!factor_direct(T, diag))
+        error->all(FLERR,
+                   "Fix hfrac/flow: the {} solve failed at step {} ({}, tol {:.3g}) and so did "
+                   "the direct solve it fell back to",
+                   method == LinearSolver::PCG ? "PCG" : "GMRES", update->ntimestep, why, tol);
+      ndirect++;
+      if (ndirect == 1 && comm->me == 0)
+        error->warning(FLERR,
+                       "Fix hfrac/flow: the {} solve failed at step {} ({}, tol {:.3g}) with a "
+                       "new AMG setup; solved directly instead; further ones are counted at the "
+                       "end of the run",
+                       method == LinearSolver::PCG ? "PCG" : "GMRES", update->ntimestep, why, tol);
+      solve_scaled(b, y, last_iter, last_relres, msg);
+    }
     nsolve++;
     t0 = MPI_Wtime();
     gather_pressures(y, diag);
@@ -2044,7 +2043,7 @@ void FixHFRACFlow::solve()
       // a correction that stops short of tol relative to its own (rounding-sized) right-hand
       // side still lowers the residual: the loop judges it by the exact residual; only a
       // hypre error or a non-finite answer stops the run
-      err = solver->solve(b, y, its, last_relres, msg);
+      err = solve_scaled(b, y, its, last_relres, msg);
       last_iter += its;
       err = err && (msg != "not converged" || !std::isfinite(last_relres));
       MPI_Allreduce(&err, &anyerr, 1, MPI_INT, MPI_MAX, world);
@@ -2130,6 +2129,88 @@ void FixHFRACFlow::account()
 }
 
 // the solution y of the scaled rows to every rank, as node pressures p
+/* The rows lo..hi of the scaled matrix D^-1/2 A D^-1/2 in CSR form, global column indices:
+   unit diagonal, -T/sqrt(D_n D_other) for each throat to a node in the system. */
+void FixHFRACFlow::scaled_rows(int lo, int hi, const std::vector<double> &T,
+                               const std::vector<double> &diag, std::vector<int> &rowptr,
+                               std::vector<int> &cols, std::vector<double> &vals) const
+{
+  rowptr.assign(hi - lo + 2, 0);
+  cols.clear();
+  vals.clear();
+  std::vector<std::pair<int, double>> entries;
+  for (int r = 0; r <= hi - lo; r++) {
+    const int n = node_of_row[lo + r];
+    const double sn = 1.0 / std::sqrt(diag[n]);
+    entries.assign(1, {lo + r, 1.0});
+    for (int k = node_throat_ptr[n]; k < node_throat_ptr[n + 1]; k++) {
+      const Throat &th = throats[node_throat[k]];
+      const int other = (th.a == n) ? th.b : th.a;
+      if (other < 0 || row_of_node[other] < 0) continue;    // outside, or not in the system
+      entries.emplace_back(row_of_node[other], -T[node_throat[k]] * sn / std::sqrt(diag[other]));
+    }
+    // one entry per column: a pore with two edges on a wellbore has two throats to its node,
+    // and hypre's SetValues keeps only the last of two entries in one column (this dropped a
+    // throat of such pores from the matrix before: 3 % residuals in in.well)
+    std::sort(entries.begin(), entries.end(),
+              [](const std::pair<int, double> &a, const std::pair<int, double> &b) {
+                return a.first < b.first;
+              });
+    for (size_t q = 0; q < entries.size(); q++) {
+      if (q > 0 && entries[q].first == entries[q - 1].first) {
+        vals.back() += entries[q].second;
+        continue;
+      }
+      cols.push_back(entries[q].first);
+      vals.push_back(entries[q].second);
+    }
+    rowptr[r + 1] = cols.size();
+  }
+}
+
+/* The direct fallback: the whole scaled matrix factored on every rank; false if the
+   factorisation fails (the matrix is symmetric positive definite, so only on a breakdown) */
+bool FixHFRACFlow::factor_direct(const std::vector<double> &T, const std::vector<double> &diag)
+{
+  std::vector<int> rowptr, cols;
+  std::vector<double> vals;
+  scaled_rows(0, nrows - 1, T, diag, rowptr, cols, vals);
+  std::vector<Eigen::Triplet<double>> E;
+  E.reserve(vals.size());
+  for (int r = 0; r < nrows; r++)
+    for (int q = rowptr[r]; q < rowptr[r + 1]; q++) E.emplace_back(r, cols[q], vals[q]);
+  Eigen::SparseMatrix<double> A(nrows, nrows);
+  A.setFromTriplets(E.begin(), E.end());
+  const double t0 = MPI_Wtime();
+  direct = std::make_unique<DirectFactor>();
+  direct->ldlt.compute(A);
+  time_direct += MPI_Wtime() - t0;
+  if (direct->ldlt.info() != Eigen::Success) {
+    direct.reset();
+    return false;
+  }
+  return true;
+}
+
+/* A solve with the scaled matrix of the last assembly, my rows of b and x: by the direct
+   factor where the iterative solve fell back to one, else by hypre (x: the initial guess) */
+int FixHFRACFlow::solve_scaled(const std::vector<double> &b, std::vector<double> &x,
+                               int &iterations, double &relres, std::string &message)
+{
+  if (!direct) return solver->solve(b, x, iterations, relres, message);
+  const double t0 = MPI_Wtime();
+  const auto ball = allgatherv(b, MPI_DOUBLE, world);
+  Eigen::VectorXd xall = direct->ldlt.solve(Eigen::Map<const Eigen::VectorXd>(ball.data(), nrows));
+  for (int r = 0; r <= iupper - ilower; r++) x[r] = xall[ilower + r];
+  time_direct += MPI_Wtime() - t0;
+  iterations = 0;
+  relres = 0.0;
+  message.clear();
+  const int bad = xall.allFinite() ? 0 : 1;
+  if (bad) message = "direct solve not finite";
+  return bad;
+}
+
 void FixHFRACFlow::gather_pressures(const std::vector<double> &y, const std::vector<double> &diag)
 {
   const int nrow = iupper - ilower + 1;
@@ -2413,16 +2494,15 @@ void FixHFRACFlow::post_run()
   if (comm->me == 0)
     utils::logmesg(lmp,
                    "fix hfrac/flow: {} solves, {} AMG setups, {} refinement solves, {} solves "
-                   "retried with a new setup, {} solves left short of tol (worst residual "
-                   "{:.3g}) in all; in this run {} coupling solves (at most {} in one "
-                   "sequence, {} GMRES iterations in Newton steps, {} steps cut to the trust "
-                   "region, {} replaced by the fixed point, {} damped, {} step cuts); this "
-                   "run's wall "
-                   "time in assembly {:.3f} s, AMG setup {:.3f} s, Krylov solve {:.3f} s, "
-                   "gather and volumes {:.3f} s\n",
-                   nsolve, nsetup, nrefine, nretry, nshort, worst_short, ncouple, couple_most,
-                   newton_krylov, newton_cut, newton_fixed, ndamped, ncuts, time_assemble, setup,
-                   solve, time_gather);
+                   "retried with a new setup, {} solved directly, {} solves left short of tol "
+                   "(worst residual {:.3g}) in all; in this run {} coupling solves (at most {} "
+                   "in one sequence, {} GMRES iterations in Newton steps, {} steps cut to the "
+                   "trust region, {} replaced by the fixed point, {} damped, {} step cuts); "
+                   "this run's wall time in assembly {:.3f} s, AMG setup {:.3f} s, Krylov "
+                   "solve {:.3f} s, direct solve {:.3f} s, gather and volumes {:.3f} s\n",
+                   nsolve, nsetup, nrefine, nretry, ndirect, nshort, worst_short, ncouple,
+                   couple_most, newton_krylov, newton_cut, newton_fixed, ndamped, ncuts,
+                   time_assemble, setup, solve, time_direct, time_gather);
   if (cavitation && comm->me == 0) {
     int npin = 0;
     double vol = 0.0;

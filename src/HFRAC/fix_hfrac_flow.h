@@ -192,6 +192,17 @@ class FixHFRACFlow : public Fix, public HFRAC_NS::RelaxListener {
   void update_apertures();
   void solve();
   void gather_pressures(const std::vector<double> &y, const std::vector<double> &diag);
+  void scaled_rows(int lo, int hi, const std::vector<double> &T, const std::vector<double> &diag,
+                   std::vector<int> &rowptr, std::vector<int> &cols,
+                   std::vector<double> &vals) const;
+  // the direct fallback of a failed iterative solve, valid for the matrix of the last assembly
+  struct DirectFactor;
+  std::unique_ptr<DirectFactor> direct;
+  bool factor_direct(const std::vector<double> &T, const std::vector<double> &diag);
+  int solve_scaled(const std::vector<double> &b, std::vector<double> &x, int &iterations,
+                   double &relres, std::string &message);
+  bigint ndirect = 0;          // solves that fell back to the direct one, in all
+  double time_direct = 0.0;    // wall time in them
   void account();
   bool predicted;    // the first step's Newton prediction of this run is done
   double coarse_correction(const std::vector<double> &T, const std::vector<double> &r);
