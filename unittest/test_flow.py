@@ -480,9 +480,9 @@ def test_a_failed_solve_falls_back_to_a_direct_one(tmp):
     # condition ~1e2-1e3: 1e-9 of the largest pressure), and the log must say so
     net, data = verify.packing(str(tmp), 20.0, 20.0, 1)
     p = {}
-    for name, extra in (("pcg", ""), ("direct", " maxiter 1")):
+    for name, extra, np_ in (("pcg", "", 1), ("direct", " maxiter 1", 1), ("direct2", " maxiter 1", 2)):
         verify.run(str(tmp / name), verify.header(data) + "timestep 0.1\n"
-                   f"fix f all hfrac/flow source 10 10 1 tol 1e-12{extra} dump 5 p\nrun 5\n")
+                   f"fix f all hfrac/flow source 10 10 1 tol 1e-12{extra} dump 5 p\nrun 5\n", np_=np_)
         log = open(tmp / name / "log.lammps").read()
         p[name] = np.loadtxt(tmp / name / "p.5.pores")[:, 2]
         m = re.search(r"(\d+) solves, \d+ AMG setups, \d+ refinement solves, \d+ solves retried "
@@ -490,11 +490,13 @@ def test_a_failed_solve_falls_back_to_a_direct_one(tmp):
         assert m, log
         nsolve, ndirect = int(m.group(1)), int(m.group(2))
         if name == "pcg":
-            assert ndirect == 0
+            assert ndirect == 0, log
         else:
             assert ndirect == nsolve >= 5
             assert "PCG solve failed at step 1" in log and "solved directly instead" in log
     assert np.abs(p["pcg"] - p["direct"]).max() < 1e-9 * np.abs(p["pcg"]).max()
+    # every rank factors the whole matrix: the same pressures on 2 ranks, to rounding
+    assert np.abs(p["direct2"] - p["direct"]).max() < 1e-12 * np.abs(p["pcg"]).max()
 
 
 def test_gmres_matches_pcg(tmp):
