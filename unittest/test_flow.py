@@ -391,6 +391,7 @@ def test_pores_from_bonds_match_file(tmp):
     ("fix f all hfrac/flow couple 1e-6", "Illegal fix hfrac/flow couple command: missing argument"),
     ("fix f all hfrac/flow newton maybe", "Expected boolean parameter instead of 'maybe'"),
     ("fix f all hfrac/flow force maybe", "Fix hfrac/flow force must be yes, no or cell, not maybe"),
+    ("fix f all hfrac/flow loose free", "Fix hfrac/flow loose must be wall or open, not free"),
     ("fix f all hfrac/flow matrix maybe", "Expected boolean parameter instead of 'maybe'"),
     ("fix f all hfrac/flow matrix no boundary r rate 1\nrun 1", "with matrix no the wellbore"),
     ("fix f all hfrac/flow matrix no boundary r pressure 0\nrun 0", "no node is reachable by fluid"),
@@ -528,3 +529,52 @@ def test_python_module(tmp, lmps):
     # the force applied is -grad p pi r^2 on the bonded discs of the group (here all)
     r = lmp.numpy.extract_atom("radius")
     assert np.allclose(p[:, 3:5], -p[:, 1:3] * (np.pi * r ** 2)[:, None], rtol=1e-12, atol=0)
+
+
+def test_loose_open_throats_conduct_at_the_disc_radius(tmp):
+    # a channel across a triangular lattice (row 3 cut) and, away from it, a disc with all its
+    # bonds cut: a loose piece of one disc, held by fix hfrac/relax (next to the channel, a
+    # triangle of its pores would have no bond among its edges). With loose wall its broken
+    # throats conduct at the residual aperture b as every broken throat; with loose open at
+    # the disc's radius (0.5), by the cubic law, and only those throats
+    nx, ny, b = 20, 8, 0.01
+    wd = tmp / "loose"
+    net, data, ncut = verify.cracked(str(wd), nx, ny, [(3, -1.0, nx + 1.0)])
+    row = np.round(net.xy[:, 1] / (math.sqrt(3) / 2)).astype(int)
+    k = int(np.argmin(np.abs(net.xy[:, 0] - 10.0) + 100 * (row != 6)))
+    bonds = net.bonds[(net.bonds[:, 0] != k) & (net.bonds[:, 1] != k)]
+    assert len(net.bonds) - len(bonds) == 6
+    net.bonds = bonds
+    verify.write_data(data, net)
+    xmax = net.xy[:, 0].max()
+    T = {}
+    for mode, np_ in (("wall", 1), ("open", 1), ("open2", 2)):
+        verify.run(str(wd / mode), verify.header(data) + f"""timestep 1e6
+region left block INF 0.4 INF INF INF INF
+region right block {xmax - 0.4} INF INF INF INF INF
+group held region left
+group right region right
+group held union held right
+group mobile subtract all held
+fix flow all hfrac/flow lambda 1 kmatrix 1e-12 porosity 0.1 aperture {b} tol 1e-12 force no matrix no &
+    boundary left pressure 1.0 boundary right pressure 0.0 pores {data}.triangles &
+    loose {mode[:4]} dump 1 t
+fix qs mobile hfrac/relax tol 1e-10
+run 1
+""", np_=np_)
+        th = np.loadtxt(wd / mode / "t.1.throats", comments="#")
+        log = open(wd / mode / "log.lammps").read()
+        T[mode] = th
+        assert re.search(r"1 discs in loose pieces", log), log
+    wall, opn = T["wall"], T["open"]
+    at = (wall[:, 0] == k + 1) | (wall[:, 1] == k + 1)
+    assert at.sum() == 6 and np.all(wall[at, 4] == 1)
+    assert np.allclose(wall[:, 5], opn[:, 5])               # apertures: the geometry's in both
+    broken = wall[:, 4] == 1
+    # wall: every broken throat at b; open: those at the loose disc at 0.5 (matrix no: no matrix
+    # conductance beside the cubic law)
+    ratio = opn[broken & at, 6] / wall[broken & at, 6]
+    assert ratio == pytest.approx(np.full(6, (0.5 / b) ** 3), rel=1e-6)
+    assert np.array_equal(opn[~at, 6], wall[~at, 6])
+    assert "6 broken throats at discs of loose pieces" in open(wd / "open" / "log.lammps").read()
+    assert np.array_equal(T["open2"][:, 6], opn[:, 6])    # the same on 2 ranks

@@ -324,6 +324,10 @@ def main(argv=None):
                          "physical equivalent are computed from huang2013's measured E' and K_Ic)")
     ap.add_argument("--hold", default="hold",
                     help='loose pieces: hold (default) or "tether K" (fix hfrac/relax loose)')
+    ap.add_argument("--loose", default="open", choices=["wall", "open"],
+                    help="broken throats at loose pieces: open (default: they conduct at the "
+                         "smaller disc's radius) or wall (their geometric aperture); fix "
+                         "hfrac/flow loose, README: A decade either side of K_m")
     ap.add_argument("--scheme", default="coupled", choices=sorted(SCHEMES),
                     help="coupled (default) or the paper's staggered scheme (README)")
     ap.add_argument("--movie", action="store_true", help="write growth.mp4 (needs ffmpeg)")
@@ -349,7 +353,7 @@ def main(argv=None):
             try:
                 wall, par = run_case(out, case, a.width, seed, a.np, a.steps, a.dt, a.progress,
                                      a.matrix,
-                                     extra=dict(SCHEMES[a.scheme], pot=a.pot, hold=a.hold),
+                                     extra=dict(SCHEMES[a.scheme], pot=a.pot, hold=a.hold, loose=a.loose),
                                      K_m_high=a.Km)
             except RuntimeError as e:
                 # a run that stops with an error is reported, with its message, and the others

@@ -247,6 +247,15 @@ FixHFRACFlow::FixHFRACFlow(LAMMPS *_lmp, int narg, char **arg) :
         error->all(FLERR, iarg + 1, "Fix hfrac/flow force must be yes, no or cell, not {}", v);
       cellforce = v == "cell";
       forceflag = v != "no";
+    } else if (strcmp(kw, "loose") == 0) {
+      need(kw, 1);
+      if (strcmp(arg[iarg + 1], "open") == 0)
+        loose_open = true;
+      else if (strcmp(arg[iarg + 1], "wall") == 0)
+        loose_open = false;
+      else
+        error->all(FLERR, iarg + 1, "Fix hfrac/flow loose must be wall or open, not {}",
+                   arg[iarg + 1]);
     } else if (strcmp(kw, "matrix") == 0) {
       need(kw, 1);
       matrixflow = utils::logical(FLERR, arg[iarg + 1], false, lmp);
@@ -1387,7 +1396,10 @@ void FixHFRACFlow::newton_step(const std::vector<double> &x)
             open_dir[2 * t + 1] * (du[2 * th.tj + 1] - du[2 * th.ti + 1]);
         const double dv = fstore * db * th.len / dt;
         const double b = aperture[t];
-        const double dT = (lambda / kmatrix) * 3.0 * b * b / (12.0 * th.len) * db;
+        // a throat held open at a loose disc: its conductance does not follow the opening
+        const double dT = !b_loose.empty() && b_loose[t] > b
+            ? 0.0
+            : (lambda / kmatrix) * 3.0 * b * b / (12.0 * th.len) * db;
         if (th.b == NOFLOW) continue;
         const double po = th.b >= 0 ? p[th.b] : bnds[FIXED - th.b].value;
         const double dflux = dT * (p[th.a] - po);
@@ -1644,6 +1656,11 @@ void FixHFRACFlow::check_suction()
 // apertures of the broken throats, computed by the owner of the lower-tag disc
 void FixHFRACFlow::update_apertures()
 {
+  // loose open: the loose pieces of fix hfrac/relax (held or tethered where they came loose)
+  HFRAC_NS::Relaxer *relaxer = nullptr;
+  if (loose_open)
+    for (auto &ifix : modify->get_fix_list())
+      if ((relaxer = dynamic_cast<HFRAC_NS::Relaxer *>(ifix))) break;
   std::vector<double> mine;
   double **x = atom->x;
   for (int t = 0; t < nthroats; t++) {
@@ -1666,15 +1683,22 @@ void FixHFRACFlow::update_apertures()
     const bool open = d >= throats[t].width * (1.0 - 1e-9);    // not decided by rounding
     mine.push_back(open ? dx / d : 0.0);
     mine.push_back(open ? dy / d : 0.0);
+    const bool at_loose =
+        relaxer && (relaxer->is_loose(throats[t].ti) || relaxer->is_loose(throats[t].tj));
+    mine.push_back(at_loose ? std::min(atom->radius[i], atom->radius[j]) : 0.0);
   }
   const auto all = allgatherv(mine, MPI_DOUBLE, world);
   std::fill(aperture.begin(), aperture.end(), 0.0);
   open_dir.assign(2 * nthroats, 0.0);
-  for (size_t k = 0; k < all.size(); k += 4) {
+  b_loose.assign(nthroats, 0.0);
+  nloose_open = 0;
+  for (size_t k = 0; k < all.size(); k += 5) {
     const int t = (int) all[k];
     aperture[t] = all[k + 1];
     open_dir[2 * t] = all[k + 2];
     open_dir[2 * t + 1] = all[k + 3];
+    b_loose[t] = all[k + 4];
+    nloose_open += b_loose[t] > aperture[t];
   }
 }
 
@@ -1700,7 +1724,7 @@ double FixHFRACFlow::conductance(int t) const
   const Throat &th = throats[t];
   const double tm = matrixflow ? th.tm : 0.0;
   if (!broken[t]) return tm;
-  const double b = aperture[t];
+  const double b = b_loose.empty() ? aperture[t] : std::max(aperture[t], b_loose[t]);
   return tm + (lambda / kmatrix) * b * b * b / (12.0 * th.len);
 }
 
@@ -2518,6 +2542,11 @@ void FixHFRACFlow::post_run()
                    npin, p_cav, vol, tot.fracture + vol, newton_floor, cav_most, cav_kept,
                    cav_kept_void);
   }
+  if (loose_open && comm->me == 0)
+    utils::logmesg(lmp,
+                   "fix hfrac/flow: loose open: {} broken throats at discs of loose pieces "
+                   "conduct at the smaller disc's radius\n",
+                   nloose_open);
   ncouple = 0;
   couple_most = 0;
   newton_krylov = 0;

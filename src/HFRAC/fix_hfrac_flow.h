@@ -88,6 +88,11 @@ class FixHFRACFlow : public Fix, public HFRAC_NS::RelaxListener {
   std::vector<int> node_throat_ptr, node_throat;    // throats of each node
   std::vector<char> broken;
   std::vector<double> aperture;
+  // loose open: a broken throat at a disc of a loose piece conducts as if its aperture were
+  // at least the smaller disc's radius (per throat, 0 where not); the volume stays geometric
+  bool loose_open = false;
+  std::vector<double> b_loose;
+  int nloose_open = 0;    // such throats at the last update
   // gradient samples per atom (by tag): node (or FIXED - k) and weights for p, dp/dx, dp/dy
   std::vector<int> sample_ptr, sample_node;
   std::vector<double> sample_w;
