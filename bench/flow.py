@@ -43,10 +43,10 @@ def flow_times(log):
     text = [ln for ln in text.splitlines()
             if ln.startswith("fix hfrac/flow: ") and "AMG setups" in ln][-1]
     m = re.search(r"assembly ([\d.]+) s, AMG setup ([\d.]+) s, Krylov solve ([\d.]+) s, "
-                  r"gather and volumes ([\d.]+) s", text)
+                  r"(?:direct solve ([\d.]+) s, )?gather and volumes ([\d.]+) s", text)
     setups = int(re.search(r"(\d+) AMG setups", text).group(1))
     return {"assembly": float(m.group(1)), "setup": float(m.group(2)), "solve": float(m.group(3)),
-            "gather": float(m.group(4)), "setups": setups}
+            "direct": float(m.group(4) or 0.0), "gather": float(m.group(5)), "setups": setups}
 
 
 # ------------------------------------------------------------------------------------ error

@@ -122,6 +122,10 @@ def test_scene_measures_and_pictures(small):
     # lattice's tensile strength (1.5e-3 to 2.2e-3, examples/uniaxial)
     assert 2 * vertical.S_CONF < res["pressures"]["breakdown"] < 2 * vertical.S_CONF + 6e-3
     assert 0.0 < res["efficiency"]["final"] <= 1.0
+    # the fixes' wall times, parsed from the log's end-of-run lines (a new field in them left
+    # the flow's time NaN once)
+    for k in ("loop_s", "relax_s", "flow_s"):
+        assert 0.0 < res[k] < res["loop_s"] + 1.0, (k, res[k])
     for f in ("pattern.png", "history.png", "result.json"):
         assert os.path.getsize(os.path.join(out, f)) > 0
     vtk = os.listdir(os.path.join(out, "vtk"))
@@ -225,9 +229,11 @@ def test_creeping_newton_steps_give_way_to_damped_ones(tmp_path):
     it needed 259 iterations. After 3 such steps in a row damped steps judged by the potential
     are taken (doc: fix hfrac/relax, Newton): 81 iterations. With maxiter 150 the run goes
     through step 7, every relaxation at its tolerance (else it stops), damped steps taken, and
-    the fluid balances."""
+    the fluid balances. The path is that of loose wall (the scene's default was then): with
+    loose open the run reaches its stop radius at step 5, before the relaxation that crept."""
     out = os.path.join(str(tmp_path), "creep")
-    vertical.run_case(out, "lowvisc", 60.0, 7, steps=7, extra={"maxiter": 150}, K_m_high=0.1)
+    vertical.run_case(out, "lowvisc", 60.0, 7, steps=7, extra={"maxiter": 150, "loose": "wall"},
+                      K_m_high=0.1)
     st = fracture.read_steps(os.path.join(out, "steps.txt"))
     assert st[-1, 0] == pytest.approx(7 * 0.5)
     assert st[-1, 5] > 136    # the 136 beams of step 6, and step 7's avalanche

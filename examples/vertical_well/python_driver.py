@@ -62,7 +62,8 @@ region well sphere {c} {c} 0 {rw + 1.0} side in
 region notwell sphere {c} {c} 0 {0.45 * w} side out
 fix flow all hfrac/flow lambda {par['lam']} porosity 0.1 kmatrix {par['km']} aperture {vertical.APERTURE} &
     fstore {par['fstore']} tol 1e-12 boundary well rate {par['q']} store {math.pi * rw * rw} &
-    pores {data}.triangles force cell couple 1e-6 100 matrix no cavitation 0 dump 10 {out}/frames/pores
+    pores {data}.triangles force cell couple 1e-6 100 matrix no cavitation 0 loose open &
+    dump 10 {out}/frames/pores
 fix conf all hfrac/confine sxx {vertical.S_CONF} syy {vertical.S_CONF} pores {data}.triangles region notwell
 fix qs mobile hfrac/relax tol 1e-8 maxiter 50 symmetry roller y log {out}/breaks.txt
 thermo 0

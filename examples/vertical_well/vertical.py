@@ -50,11 +50,11 @@ T_REACH = 40.0
 # how flow and mechanics are solved (README: the paper's scheme): coupled, this package's
 # default (flow and relaxation iterated to convergence within each step, a cavitation floor,
 # the pressure's force over each disc's dual cell); paper, the staggered scheme of the paper
-# (the flow solved once at the start of each step, no floor, eq. 10's force), dumped every
-# step: most of its runs stop on an error (a relaxation above tol, a disc pushed out of the box,
+# (the flow solved once at the start of each step, no floor, eq. 10's force, every aperture
+# the geometry's: loose wall), dumped every step: most of its runs stop on an error (a relaxation above tol, a disc pushed out of the box,
 # the confinement), and are measured at their last finished step
 SCHEMES = {"coupled": {},
-           "paper": {"couple": "no", "cav": "no", "force": "yes", "dump": 1}}
+           "paper": {"couple": "no", "cav": "no", "force": "yes", "dump": 1, "loose": "wall"}}
 
 
 def inputs(width, case, K_m_high=K_M_HIGH):
@@ -324,10 +324,11 @@ def main(argv=None):
                          "physical equivalent are computed from huang2013's measured E' and K_Ic)")
     ap.add_argument("--hold", default="hold",
                     help='loose pieces: hold (default) or "tether K" (fix hfrac/relax loose)')
-    ap.add_argument("--loose", default="open", choices=["wall", "open"],
-                    help="broken throats at loose pieces: open (default: they conduct at the "
-                         "smaller disc's radius) or wall (their geometric aperture); fix "
-                         "hfrac/flow loose, README: A decade either side of K_m")
+    ap.add_argument("--loose", default=None, choices=["wall", "open"],
+                    help="broken throats at loose pieces: open (they conduct at the smaller "
+                         "disc's radius; the default of the coupled scheme) or wall (their "
+                         "geometric aperture; the paper's scheme's); fix hfrac/flow loose, "
+                         "README: A decade either side of K_m")
     ap.add_argument("--scheme", default="coupled", choices=sorted(SCHEMES),
                     help="coupled (default) or the paper's staggered scheme (README)")
     ap.add_argument("--movie", action="store_true", help="write growth.mp4 (needs ffmpeg)")
@@ -353,7 +354,8 @@ def main(argv=None):
             try:
                 wall, par = run_case(out, case, a.width, seed, a.np, a.steps, a.dt, a.progress,
                                      a.matrix,
-                                     extra=dict(SCHEMES[a.scheme], pot=a.pot, hold=a.hold, loose=a.loose),
+                                     extra=dict(SCHEMES[a.scheme], pot=a.pot, hold=a.hold,
+                                                **({"loose": a.loose} if a.loose else {})),
                                      K_m_high=a.Km)
             except RuntimeError as e:
                 # a run that stops with an error is reported, with its message, and the others

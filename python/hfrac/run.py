@@ -104,7 +104,7 @@ def error_line(text):
 def log_times(path, total=False):
     """Wall times of a run from its log.lammps: the loop, fix hfrac/relax's relaxation (force
     evaluations, assemblies, linear solves) and fix hfrac/flow's (assembly, AMG setup, Krylov,
-    gather and volumes), and the coupling solves: of the last run command, or with total of
+    direct solves, gather and volumes), and the coupling solves: of the last run command, or with total of
     all of them (a script that runs one step at a time: the fixes report each run); and the
     relaxations that stopped above their tolerance (with fix hfrac/relax unconverged continue),
     over all runs."""
@@ -118,8 +118,8 @@ def log_times(path, total=False):
                         r"solves ([0-9.]+) s", text))
     out["relax_s"] = sum(float(x) for r in m for x in r) if m else float("nan")
     m = runs(re.findall(r"assembly ([0-9.]+) s, AMG setup ([0-9.]+) s, Krylov solve ([0-9.]+) s, "
-                        r"gather and volumes ([0-9.]+) s", text))
-    out["flow_s"] = sum(float(x) for r in m for x in r) if m else float("nan")
+                        r"(?:direct solve ([0-9.]+) s, )?gather and volumes ([0-9.]+) s", text))
+    out["flow_s"] = sum(float(x) for r in m for x in r if x) if m else float("nan")
     m = runs(re.findall(r"in this run (\d+) coupling solves", text))
     out["coupling_solves"] = sum(map(int, m))
     # printed only by a run that had any: the sum over the log's runs
