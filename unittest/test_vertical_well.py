@@ -207,8 +207,8 @@ def test_the_python_driver_runs_the_scene(tmp_path):
 
 
 def test_a_sealed_well_is_reported():
-    # the high case a decade below its K_m on packing 4 (60 x 60): at t = 200 the wellbore
-    # holds 9.48 of the 10.27 injected (92 %) at a pressure of 0.754; the scene's own runs hold
+    # the high case a decade below its K_m on packing 4 (60 x 60, loose wall): at t = 200 the
+    # wellbore holds 9.48 of the 10.27 injected (92 %) at a pressure of 0.754; the scene's runs hold
     # 11-43 % (high on packing 1: 24 %); a run that reaches its stop radius right after
     # breakdown (the high case at K_m 0.1 on packing 6, t = 2.5) holds most of it, at 9.5e-3
     def res(wellbore, injected, p):

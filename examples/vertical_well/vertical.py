@@ -141,9 +141,10 @@ def sealed_well(res, share=0.8, times=20.0):
     """A warning where the fluid stays in the wellbore: more than share of the injected volume
     there at the end, at a pressure above times the confining stress; None otherwise. At K_m 1
     the wellbore holds 11-43 % at the end, at most 7.6 times the stress. Seen a decade below
-    the scene's K_m, where the discs around the well come loose and, held, seal it (README, A
-    decade either side of K_m: 89-94 % at 380-760 times the stress; a run that reaches its stop
-    radius right after breakdown holds most of its fluid in the wellbore too, at 9.5 times)."""
+    the scene's K_m with loose wall, where the discs around the well come loose and, held with
+    their gaps shut, seal it (README, A decade either side of K_m: 89-94 % at 380-760 times the
+    stress; with loose open no run does; a run that reaches its stop radius right after
+    breakdown holds most of its fluid in the wellbore too, at 9.5 times)."""
     e = res["efficiency"]
     p = res["wellbore_pressure"]["p"][-1]
     if not (e["injected"] > 0.0 and e["wellbore"] > share * e["injected"] and p > times * S_CONF):
