@@ -2152,7 +2152,6 @@ void FixHFRACFlow::account()
   step_error = std::fabs(inj - out - dm - df) / scale;
 }
 
-// the solution y of the scaled rows to every rank, as node pressures p
 /* The rows lo..hi of the scaled matrix D^-1/2 A D^-1/2 in CSR form, global column indices:
    unit diagonal, -T/sqrt(D_n D_other) for each throat to a node in the system. */
 void FixHFRACFlow::scaled_rows(int lo, int hi, const std::vector<double> &T,
@@ -2235,6 +2234,7 @@ int FixHFRACFlow::solve_scaled(const std::vector<double> &b, std::vector<double>
   return bad;
 }
 
+// the solution y of the scaled rows to every rank, as node pressures p
 void FixHFRACFlow::gather_pressures(const std::vector<double> &y, const std::vector<double> &diag)
 {
   const int nrow = iupper - ilower + 1;
