@@ -69,6 +69,34 @@ def test_toughness_of_another_parameter_set(tmp):
     assert 1.3 < cal / base < 3.0
 
 
+def test_a_path_that_breaks_in_tension_alone_is_tougher(tmp):
+    """--tension: the path's beams without eq. 3's rotation term (phi_c 1e3). For the same
+    packing, beams and crack, each beam's tau is then at most the paper's at every pressure,
+    so the first break needs at least the paper's pressure: K_Ic at least as high (measured
+    1.45 x at a = 4, seed 1), and that first beam reaches eq. 3's limit by its strain alone."""
+    import numpy as np
+    paper = crack.toughness([4.0], [1], str(tmp / "paper"), guided=True)["cases"][0]
+    r = crack.toughness([4.0], [1], str(tmp / "tension"), guided=True, tension=True)
+    assert r["tension_path"]
+    c = r["cases"][0]
+    assert c["K_Ic"] >= paper["K_Ic"] * (1.0 - 1e-9)
+    # the probe's state scaled to p_c: the first beam's strain is its eps_c there (the rotation
+    # term, phi s / 1e3, is below 1e-4 of tau for any rotation under 0.1)
+    bonds = crack.read_dump(str(tmp / "tension" / "a4.0_s1" / "bonds.dump"))[:, 1:]
+    s = c["p_c"] / c["p_probe"]
+    i, j = sorted(c["first_beam"])
+    row = bonds[(bonds[:, 0] == i) & (bonds[:, 1] == j)][0]
+    assert s * row[2] == pytest.approx(row[6], rel=1e-4)
+    breakable = bonds[:, 6] < 0.1    # the path's (eps_c 0.3 %; the rest 0.5)
+    assert breakable.sum() > 20 and np.all(bonds[breakable, 7] == 1000.0)
+
+
+def test_tension_rejects_the_sneddon_case(capsys):
+    with pytest.raises(SystemExit):
+        crack.main(["sneddon", "--tension"])
+    assert "--tension is for the toughness and kgd cases" in capsys.readouterr().err
+
+
 def test_a_crack_the_fluid_has_not_reached_holds_a_void_not_a_suction(tmp):
     # a crack cut to a = 4 and, 2 bond lengths ahead of its tip, one more cut bond that no
     # fluid reaches (matrix no: its two pores are in the system, joined to nothing); the crack

@@ -20,6 +20,7 @@ import argparse
 import json
 import math
 import os
+import re
 import sys
 import time
 
@@ -41,13 +42,19 @@ UNBREAKABLE = "kn 1.0 0.1 ratio 0.2 epsc 0.5 0 phic 0.5 0 Phi 0.0 seed {seed}"
 # K_Ic of the guided path (case toughness --guided, README.md)
 K_IC_GUIDED = 4.5e-3
 K_IC_UNIFORM = 4.4e-3    # the same with --uniform
+K_IC_TENSION = 6.4e-3    # the same with --tension (12 cracks: 6.4e-3 +- 0.8e-3)
 HUANG2013 = "kn 1.0 0.1 ratio 0.2 epsc 0.003 0.0003 phic 0.005 0.0005 Phi 0.0 seed {seed}"
 # a path of beams with the mean thresholds and no spread (the lattice's geometry alone varies)
 UNIFORM_PATH = "kn 1.0 0.1 ratio 0.2 epsc 0.003 0 phic 0.005 0 Phi 0.0 seed {seed}"
 
 
-def path_coeff(seed, uniform):
-    return (UNIFORM_PATH if uniform else HUANG2013).format(seed=seed)
+def path_coeff(seed, uniform, tension=False):
+    """The path's beams: the paper's, without spread (uniform), or breaking in tension alone
+    (tension: eq. 3 without its rotation term, phi_c 1e3; README.md, KGD)."""
+    c = UNIFORM_PATH if uniform else HUANG2013
+    if tension:
+        c = re.sub(r"phic \S+ \S+", "phic 1000 0", c)
+    return c.format(seed=seed)
 
 
 def use_potential(name):
@@ -212,18 +219,19 @@ def probe_volume(a, p_target=2e-4):
     return 2.0 * 2.0 * math.pi * p_target * a * a / E_LATTICE
 
 
-def inject(wd, data, width, seed, vol, guided, force="cell", uniform=False):
+def inject(wd, data, width, seed, vol, guided, force="cell", uniform=False, tension=False):
     """one long step that injects vol into the crack, the paper's breakable beams (only the
     path's if guided; uniform: the path's without spread); returns the wall time and the
     thermo rows"""
     dt = 1e6
-    bc = path_coeff(seed, uniform)
+    bc = path_coeff(seed, uniform, tension)
     bc1 = UNBREAKABLE.format(seed=seed) if guided else bc
     return run_lmp(wd, data, width, {"q": vol / dt, "dt": dt, "steps": 0, "force": force,
                                      "bc1": bc1, "bc2": bc})
 
 
-def toughness(lengths, seeds, out, width_over_a=20.0, force="cell", guided=False, uniform=False):
+def toughness(lengths, seeds, out, width_over_a=20.0, force="cell", guided=False, uniform=False,
+              tension=False):
     out = os.path.abspath(out)
     os.makedirs(out, exist_ok=True)
     cases = []
@@ -234,7 +242,7 @@ def toughness(lengths, seeds, out, width_over_a=20.0, force="cell", guided=False
             os.makedirs(wd, exist_ok=True)
             data, cuts, xy0, bond = cracked_packing(wd, width, a, seed, guided)
             vol = probe_volume(a)
-            wall, rows = inject(wd, data, width, seed, vol, guided, force, uniform)
+            wall, rows = inject(wd, data, width, seed, vol, guided, force, uniform, tension)
             if rows[-1, 5] > 0:
                 raise RuntimeError(f"{wd}: beams broke at the probe pressure; lower p_target")
             p1 = rows[-1, 2]
@@ -259,6 +267,7 @@ def toughness(lengths, seeds, out, width_over_a=20.0, force="cell", guided=False
     pc_arr = np.array([c["p_c"] for c in cases])
     slope, icpt = np.polyfit(a_arr, 1.0 / pc_arr ** 2, 1) if len(set(lengths)) > 1 else (0, 0)
     res = {"case": "toughness", "force": force, "guided": guided, "uniform_path": uniform,
+           "tension_path": tension,
            "width_over_a": width_over_a,
            "cases": cases,
            "K_Ic_mean": float(kic.mean()), "K_Ic_sd": float(kic.std(ddof=1)) if len(kic) > 1 else 0.0,
@@ -305,7 +314,7 @@ def wing(tip, xs, gap=1.0):
 
 
 def kgd(a0, width, seed, out, K_Ic, steps=40, K_m=None, lam=1e-8, force="cell", uniform=False,
-        matrix_flow="no", cav="0", confine=0.0):
+        matrix_flow="no", cav="0", confine=0.0, tension=False):
     """A crack cut to half-length a0, guided along y = centre (only the beams that cross it can
     break, with the paper's constants), fed at a constant rate at its centre, impermeable
     matrix, no confinement (confine > 0: a biaxial stress, reached before the injection; the
@@ -335,7 +344,7 @@ def kgd(a0, width, seed, out, K_Ic, steps=40, K_m=None, lam=1e-8, force="cell", 
         q = max(m_vertex_rate(lmax, steps * dt, E_LATTICE, P), q_K)
         km = lam * P / q / 12.0
     mu = 12.0 * km / lam
-    bc = path_coeff(seed, uniform)
+    bc = path_coeff(seed, uniform, tension)
     # confine: a biaxial stress of about this (compression positive), from the strain that
     # gives it in the lattice (E' and nu of examples/uniaxial); the stress reached is measured
     # (confine.txt) and taken off the crack's pressure: the net pressure of the vertices
@@ -397,7 +406,8 @@ def kgd(a0, width, seed, out, K_Ic, steps=40, K_m=None, lam=1e-8, force="cell", 
     eLm = [h["L"] / h["L_M"] - 1 for h in late]
     epm = [h["p"] / h["p_M"] - 1 for h in late]
     res = {"case": "kgd", "regime": "toughness" if K_m is None else f"K_m {K_m}", "a0": a0,
-           "uniform_path": uniform, "matrix": matrix_flow, "cavitation": cav,
+           "uniform_path": uniform, "tension_path": tension,
+           "matrix": matrix_flow, "cavitation": cav,
            "confine": confine, "confining_stress_yy": float(s_yy),
            "confining_stress_xx": float(s_xx),
            "t_om": E_LATTICE ** 2 * mu / s_yy ** 3 if s_yy > 0 else None,
@@ -459,6 +469,8 @@ def main(argv=None):
     ap.add_argument("--guided", action="store_true", help="toughness: only the path's beams break")
     ap.add_argument("--uniform", action="store_true",
                     help="the path's beams with the mean thresholds, no spread (kgd; toughness with --guided)")
+    ap.add_argument("--tension", action="store_true",
+                    help="toughness, kgd: the path's beams break in tension alone (no rotation term)")
     ap.add_argument("--K", type=float, default=None, help="kgd: K_Ic (default: measured, guided)")
     ap.add_argument("--steps", type=int, default=40)
     ap.add_argument("--matrix", default="no", choices=["yes", "no"],
@@ -482,17 +494,20 @@ def main(argv=None):
         if a.case != "toughness" or a.uniform:
             ap.error("--pot is for the toughness case without --uniform")
         use_potential(a.pot)
+    if a.tension and (a.case == "sneddon" or a.pot):
+        ap.error("--tension is for the toughness and kgd cases without --pot")
     t = time.perf_counter()
     if a.case == "sneddon":
         width = a.width or 20 * a.a[0]
         res = sneddon(a.a[0], width, a.seed, a.out, a.force)
     elif a.case == "toughness":
-        res = toughness(a.a, a.seeds, a.out, (a.width or 20.0), a.force, a.guided, a.uniform)
+        res = toughness(a.a, a.seeds, a.out, (a.width or 20.0), a.force, a.guided, a.uniform,
+                        a.tension)
     else:
         width = a.width or 40 * a.a[0]
-        K = a.K or (K_IC_UNIFORM if a.uniform else K_IC_GUIDED)
+        K = a.K or (K_IC_TENSION if a.tension else K_IC_UNIFORM if a.uniform else K_IC_GUIDED)
         res = kgd(a.a[0], width, a.seed, a.out, K, a.steps, a.Km, force=a.force, uniform=a.uniform,
-                  matrix_flow=a.matrix, cav=a.cav, confine=a.confine)
+                  matrix_flow=a.matrix, cav=a.cav, confine=a.confine, tension=a.tension)
     print(json.dumps({k: v for k, v in res.items() if k != "cases"}, indent=1))
     print(f"{time.perf_counter() - t:.1f} s -> {a.out}")
 

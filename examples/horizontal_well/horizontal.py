@@ -80,7 +80,8 @@ def wellbore_area():
     return (X1 - X0) * RW + len(PERFS) * 1.0 * (HP - RW)
 
 
-def run(out, seed, np_=1, steps=400, dt=0.5, progress=False, K_m=K_M, surround=0.0):
+def run(out, seed, np_=1, steps=400, dt=0.5, progress=False, K_m=K_M, surround=0.0,
+        loose="wall"):
     os.makedirs(os.path.join(out, "frames"), exist_ok=True)
     data = os.path.join(out, "hwell.data")
     if not os.path.exists(data):
@@ -90,11 +91,12 @@ def run(out, seed, np_=1, steps=400, dt=0.5, progress=False, K_m=K_M, surround=0
         packing.write_triangles(data + ".triangles", net)
     par = inputs(K_m)
     par["surround"] = surround
+    par["loose"] = loose
     v = {"data": "hwell.data", "width": W, "height": H, "x0": X0, "x1": X1, "hp": HP, "xa": XA,
          "q": par["q"], "wstore": wellbore_area(), "lam": par["lam"], "km": par["km"],
          "aperture": vertical.APERTURE, "fstore": par["fstore"], "sxx": par["sxx"],
          "syy": par["syy"], "pw0": par["sxx"], "dt": dt, "steps": steps, "ystop": 0.7 * H,
-         "seed": seed, "dump": 10, "surround": surround}
+         "seed": seed, "dump": 10, "surround": surround, "loose": loose}
     v.update({f"p{k + 1}": x for k, x in enumerate(PERFS)})
     for f in ("breaks.txt", "steps.txt"):
         if os.path.exists(os.path.join(out, f)):
@@ -231,6 +233,8 @@ def main(argv=None):
     ap.add_argument("--surround", default="0",
                     help="fix hfrac/confine surround: a stiffness, or 'auto' for 2G/R (default 0: "
                          "the tractions alone)")
+    ap.add_argument("--loose", default="wall", choices=["wall", "open"],
+                    help="fix hfrac/flow loose (default wall)")
     ap.add_argument("--movie", action="store_true")
     ap.add_argument("--progress", action="store_true")
     ap.add_argument("--out", default=os.path.join(os.getcwd(), "horizontal_well"))
@@ -243,11 +247,11 @@ def main(argv=None):
         t0 = time.perf_counter()
         try:
             wall, par = run(out, seed, a.np, a.steps, progress=a.progress, K_m=a.Km,
-                            surround=surround)
+                            surround=surround, loose=a.loose)
         except RuntimeError as e:
             # measured up to where it stopped, with the message in result.json
             stopped = hrun.error_line(str(e))
-            wall, par = time.perf_counter() - t0, dict(inputs(a.Km), surround=surround)
+            wall, par = time.perf_counter() - t0, dict(inputs(a.Km), surround=surround, loose=a.loose)
             print(f"  stopped: {stopped}", flush=True)
             if not (os.path.exists(os.path.join(out, "steps.txt")) and
                     fracture.frames(os.path.join(out, "frames", "pores"))):
