@@ -251,7 +251,8 @@ def main(argv=None):
         except RuntimeError as e:
             # measured up to where it stopped, with the message in result.json
             stopped = hrun.error_line(str(e))
-            wall, par = time.perf_counter() - t0, dict(inputs(a.Km), surround=surround, loose=a.loose)
+            wall = time.perf_counter() - t0
+            par = dict(inputs(a.Km), surround=surround, loose=a.loose)
             print(f"  stopped: {stopped}", flush=True)
             if not (os.path.exists(os.path.join(out, "steps.txt")) and
                     fracture.frames(os.path.join(out, "frames", "pores"))):
