@@ -108,9 +108,10 @@ FixHFRACFlow::FixHFRACFlow(LAMMPS *_lmp, int narg, char **arg) :
     Fix(_lmp, narg, arg), built(false), npores(0), nnodes(0), nthroats(0), time(0.0),
     time_start(0.0), verify_err(0.0), verify_cond(0.0),
     have_vf(false), tot{0, 0, 0, 0}, tot_start{0, 0, 0, 0}, step_error(0.0), last_relres(0.0),
-    last_iter(0), nsetup(0), changed_since_setup(0), setup_iter(0), nsolve(0), step_open(false),
-    dt_setup(0.0), time_assemble(0.0), time_gather(0.0), ilower(0), iupper(-1), nmax_atom(0),
-    peratom(nullptr), refine_rounds(0), nretry(0), nrefine(0), nshort(0), worst_short(0.0)
+    last_iter(0), krylov_iter(0), nsetup(0), changed_since_setup(0), setup_iter(0), nsolve(0),
+    step_open(false), dt_setup(0.0), time_assemble(0.0), time_gather(0.0), ilower(0), iupper(-1),
+    nmax_atom(0), peratom(nullptr), refine_rounds(0), nretry(0), nrefine(0), nshort(0),
+    worst_short(0.0)
 {
   secant_ok = last_solve_relaxed = couple_done = predicted = false;
   step_couple = couple_most = 0;
@@ -1826,6 +1827,7 @@ void FixHFRACFlow::solve()
   const double dt = dt_flow;
   time = time_start + dt;
   double t0 = MPI_Wtime();
+  double t_refine = 0.0;    // refinement solves since t0: in the Krylov (or direct) time already
   update_apertures();
 
   std::vector<double> T(nthroats);
@@ -1968,8 +1970,9 @@ void FixHFRACFlow::solve()
       y[r] = p[n] / sn;
     }
 
+    // the iterations compared are those of the solves themselves, not of their refinements
     bool setup = reuse == 0 || dt != dt_setup || changed_since_setup >= reuse ||
-        last_iter > std::max(2 * setup_iter, setup_iter + 10);
+        krylov_iter > std::max(2 * setup_iter, setup_iter + 10);
     if (setup) {
       nsetup++;
       dt_setup = dt;
@@ -1978,7 +1981,7 @@ void FixHFRACFlow::solve()
     solver->set_matrix(rowptr, cols, vals, setup);
     diag_last = diag;
     const double t1 = MPI_Wtime();
-    time_assemble += t1 - t0;
+    time_assemble += t1 - t0 - t_refine;
     std::string msg;
     // a failed solve with a reused preconditioner is retried with a new one before it stops
     int err = solver->solve(b, y, last_iter, last_relres, msg), anyerr;
@@ -1997,7 +2000,11 @@ void FixHFRACFlow::solve()
       err = solver->solve(b, y, last_iter, last_relres, msg);
       MPI_Allreduce(&err, &anyerr, 1, MPI_INT, MPI_MAX, world);
     }
-    if (setup) setup_iter = last_iter;
+    // the reference count: the first solve with this hierarchy that iterated at all (one
+    // whose start was its answer, as before any injection, says nothing of the hierarchy; taken
+    // as the reference it set one AMG setup too many in bench/results/flow_perf at 2 ranks)
+    krylov_iter = last_iter;
+    if (setup || setup_iter == 0) setup_iter = last_iter;
     // a solve that fails with a new preconditioner too falls back to a direct one: every
     // rank factors the whole scaled matrix (Eigen's simplicial LDL^T; the same on any rank
     // count), kept for this matrix's refinements and linear responses. Seen in the paper's
@@ -2022,6 +2029,7 @@ void FixHFRACFlow::solve()
     }
     nsolve++;
     t0 = MPI_Wtime();
+    t_refine = 0.0;
     gather_pressures(y, diag);
 
     // Iterative refinement with exact residuals and fracture-cluster corrections (see refine):
@@ -2067,7 +2075,9 @@ void FixHFRACFlow::solve()
       // a correction that stops short of tol relative to its own (rounding-sized) right-hand
       // side still lowers the residual: the loop judges it by the exact residual; only a
       // hypre error or a non-finite answer stops the run
+      const double ts = MPI_Wtime();
       err = solve_scaled(b, y, its, last_relres, msg);
+      t_refine += MPI_Wtime() - ts;
       last_iter += its;
       err = err && (msg != "not converged" || !std::isfinite(last_relres));
       MPI_Allreduce(&err, &anyerr, 1, MPI_INT, MPI_MAX, world);
@@ -2097,7 +2107,7 @@ void FixHFRACFlow::solve()
   }
 
   account();
-  time_gather += MPI_Wtime() - t0;
+  time_gather += MPI_Wtime() - t0 - t_refine;
   if (verify) verify_direct(diag, rhs);
 }
 
@@ -2319,17 +2329,40 @@ double FixHFRACFlow::coarse_correction(const std::vector<double> &T, const std::
   // Measured against no extension: 34 instead of 40 refinements on the isolated case of
   // examples/flow (at most 9 instead of 11 per solve), 18 instead of 24 in in.well on packing
   // seed 9 (unconverged continue), the same pressures to 1e-11.
-  // z[n]: the (cluster, value) pairs of node n; 1 on the cluster's own nodes.
+  // They are nonzero on the clusters' nodes and SWEEPS throats around them only: the support,
+  // in node order (at 10^6 pores with 35 cracks, vectors over every node took 60 ms a call, on
+  // every rank; bench/README.md). z[k]: the (cluster, value) pairs of node sup[k].
   static constexpr int SWEEPS = 2;
   const double dt = dt_flow;
-  std::vector<std::vector<std::pair<int, double>>> z(nnodes);
+  std::vector<int> at(nnodes, -1), sup;
   for (int n = 0; n < nnodes; n++)
-    if (cl[n] >= 0) z[n].emplace_back(cl[n], 1.0);
+    if (cl[n] >= 0) at[n] = 0;
   for (int sweep = 0; sweep < SWEEPS; sweep++) {
-    std::vector<std::vector<std::pair<int, double>>> next(nnodes);
-    for (int n = 0; n < nnodes; n++) {
+    std::vector<int> grow;
+    for (int n = 0; n < nnodes; n++)
+      if (at[n] == sweep)
+        for (int q = node_throat_ptr[n]; q < node_throat_ptr[n + 1]; q++) {
+          const Throat &th = throats[node_throat[q]];
+          const int o = th.a == n ? th.b : th.a;
+          if (o >= 0 && at[o] < 0) grow.push_back(o);
+        }
+    for (int o : grow) at[o] = sweep + 1;
+  }
+  for (int n = 0; n < nnodes; n++)
+    if (at[n] >= 0) {
+      at[n] = sup.size();
+      sup.push_back(n);
+    }
+  const int nsup = sup.size();
+  std::vector<std::vector<std::pair<int, double>>> z(nsup);
+  for (int k = 0; k < nsup; k++)
+    if (cl[sup[k]] >= 0) z[k].emplace_back(cl[sup[k]], 1.0);
+  for (int sweep = 0; sweep < SWEEPS; sweep++) {
+    std::vector<std::vector<std::pair<int, double>>> next(nsup);
+    for (int k = 0; k < nsup; k++) {
+      const int n = sup[k];
       if (cl[n] >= 0) {
-        next[n] = z[n];
+        next[k] = z[k];
         continue;
       }
       double d = (storage0[n] + beta[n] + pin[n]) / dt;
@@ -2339,8 +2372,8 @@ double FixHFRACFlow::coarse_correction(const std::vector<double> &T, const std::
         const Throat &th = throats[t];
         d += T[t];
         const int o = th.a == n ? th.b : th.a;
-        if (o < 0) continue;
-        for (auto &kv : z[o]) acc.emplace_back(kv.first, T[t] * kv.second);
+        if (o < 0 || at[o] < 0) continue;
+        for (auto &kv : z[at[o]]) acc.emplace_back(kv.first, T[t] * kv.second);
       }
       // fixed-boundary throats of n are in node_throat too (b < 0): d includes them
       std::sort(acc.begin(), acc.end());
@@ -2348,7 +2381,7 @@ double FixHFRACFlow::coarse_correction(const std::vector<double> &T, const std::
         double v = 0.0;
         size_t b = a;
         for (; b < acc.size() && acc[b].first == acc[a].first; b++) v += acc[b].second;
-        next[n].emplace_back(acc[a].first, v / d);
+        next[k].emplace_back(acc[a].first, v / d);
         a = b;
       }
     }
@@ -2359,21 +2392,25 @@ double FixHFRACFlow::coarse_correction(const std::vector<double> &T, const std::
   // cluster (where z is 1 at both ends) add exactly nothing
   std::vector<double> R(ncl, 0.0);
   std::vector<Eigen::Triplet<double>> E;
-  for (int n = 0; n < nnodes; n++) {
+  for (int k = 0; k < nsup; k++) {
+    const int n = sup[k];
     const double sn = (storage0[n] + beta[n] + pin[n]) / dt;
-    for (auto &ka : z[n]) {
+    for (auto &ka : z[k]) {
       R[ka.first] += ka.second * r[n];
-      for (auto &kb : z[n]) E.emplace_back(ka.first, kb.first, sn * ka.second * kb.second);
+      for (auto &kb : z[k]) E.emplace_back(ka.first, kb.first, sn * ka.second * kb.second);
     }
   }
   std::vector<std::pair<int, double>> dz;
   for (int t = 0; t < nthroats; t++) {
     const Throat &th = throats[t];
     if (th.b == NOFLOW) continue;
+    const int ka = at[th.a], kb = th.b >= 0 ? at[th.b] : -1;
+    if (ka < 0 && kb < 0) continue;
     dz.clear();
-    for (auto &kv : z[th.a]) dz.push_back(kv);
-    if (th.b >= 0)
-      for (auto &kv : z[th.b]) dz.emplace_back(kv.first, -kv.second);
+    if (ka >= 0)
+      for (auto &kv : z[ka]) dz.push_back(kv);
+    if (kb >= 0)
+      for (auto &kv : z[kb]) dz.emplace_back(kv.first, -kv.second);
     if (dz.empty()) continue;
     std::sort(dz.begin(), dz.end());
     size_t m = 0;
@@ -2398,9 +2435,9 @@ double FixHFRACFlow::coarse_correction(const std::vector<double> &T, const std::
   for (int n = 0; n < nnodes; n++) pscale = std::max(pscale, std::fabs(p[n]));
   for (auto &bd : bnds) pscale = std::max(pscale, std::fabs(bd.value));
   double cmax = 0.0;
-  for (int n = 0; n < nnodes; n++)
-    for (auto &kv : z[n]) {
-      p[n] += kv.second * c[kv.first];
+  for (int k = 0; k < nsup; k++)
+    for (auto &kv : z[k]) {
+      p[sup[k]] += kv.second * c[kv.first];
       cmax = std::max(cmax, std::fabs(kv.second * c[kv.first]));
     }
   return cmax / std::max(pscale, 1e-300);

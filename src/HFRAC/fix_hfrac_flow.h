@@ -167,7 +167,7 @@ class FixHFRACFlow : public Fix, public HFRAC_NS::RelaxListener {
     double injected, outflow, matrix, fracture;
   } tot, tot_start, tot_step;    // the run's, at the start of the sub-step, of the step
   double step_error, last_relres;
-  int last_iter, nsetup, changed_since_setup, setup_iter, nsolve;
+  int last_iter, krylov_iter, nsetup, changed_since_setup, setup_iter, nsolve;
   bool step_open;
   bool suction_warned;    // the warning of check_suction, once
   double dt_setup;
