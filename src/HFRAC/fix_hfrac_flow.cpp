@@ -1184,7 +1184,11 @@ bool FixHFRACFlow::relaxed(int k)
     const double pn = damp_used > 0.0 && cavitation ? std::max(p[n], p_cav) : p[n];
     dp = std::max(dp, std::fabs(pn - p_prev[n]));
   }
-  for (auto &bd : bnds) pscale = std::max(pscale, std::fabs(bd.value));
+  // the fixed pressures of the boundaries; a rate boundary's value is a rate, and its node's
+  // pressure is among p (until this was seen, the rate was taken as a pressure here: with the
+  // rates of examples/horizontal_well, 5 times its pressures, the test was 5 times looser)
+  for (auto &bd : bnds)
+    if (bd.fixed) pscale = std::max(pscale, std::fabs(bd.value));
   for (int t = 0; t < nthroats; t++)
     if (broken[t]) {
       bscale = std::max(bscale, aperture[t]);
@@ -1642,7 +1646,8 @@ void FixHFRACFlow::check_suction()
     pmax = std::max(pmax, p[n]);
     if (p[n] < pmin) pmin = p[n], nmin = n;
   }
-  for (auto &bd : bnds) pmax = std::max(pmax, bd.value);
+  for (auto &bd : bnds)
+    if (bd.fixed) pmax = std::max(pmax, bd.value);
   if (nmin < 0 || !(pmax > 0.0) || pmin >= -SUCTION_WARN * pmax) return;
   suction_warned = true;
   if (comm->me == 0)
@@ -2433,7 +2438,8 @@ double FixHFRACFlow::coarse_correction(const std::vector<double> &T, const std::
     error->all(FLERR, "Fix hfrac/flow: the fracture-cluster balance could not be solved");
   double pscale = 0.0;
   for (int n = 0; n < nnodes; n++) pscale = std::max(pscale, std::fabs(p[n]));
-  for (auto &bd : bnds) pscale = std::max(pscale, std::fabs(bd.value));
+  for (auto &bd : bnds)
+    if (bd.fixed) pscale = std::max(pscale, std::fabs(bd.value));    // a rate is no pressure
   double cmax = 0.0;
   for (int k = 0; k < nsup; k++)
     for (auto &kv : z[k]) {
