@@ -1184,11 +1184,7 @@ bool FixHFRACFlow::relaxed(int k)
     const double pn = damp_used > 0.0 && cavitation ? std::max(p[n], p_cav) : p[n];
     dp = std::max(dp, std::fabs(pn - p_prev[n]));
   }
-  // the fixed pressures of the boundaries; a rate boundary's value is a rate, and its node's
-  // pressure is among p (until this was seen, the rate was taken as a pressure here: with the
-  // rates of examples/horizontal_well, 5 times its pressures, the test was 5 times looser)
-  for (auto &bd : bnds)
-    if (bd.fixed) pscale = std::max(pscale, std::fabs(bd.value));
+  pscale = std::max(pscale, fixed_pressure_max());
   for (int t = 0; t < nthroats; t++)
     if (broken[t]) {
       bscale = std::max(bscale, aperture[t]);
@@ -1320,6 +1316,18 @@ bool FixHFRACFlow::relaxed(int k)
   trial_step.resize(nnodes);
   for (int n = 0; n < nnodes; n++) trial_step[n] = p[n] - acc_x[n];
   return true;
+}
+
+/* the largest |pressure| of the pressure boundaries. A rate boundary's value is a rate, and its
+   node's pressure is among p: until this was seen, the rates were taken for pressures in the
+   scales of the coupling's test and of the cluster corrections (with the rates of
+   examples/horizontal_well, 5 times its pressures, the coupling's test was 5 times looser) */
+double FixHFRACFlow::fixed_pressure_max() const
+{
+  double m = 0.0;
+  for (auto &bd : bnds)
+    if (bd.fixed) m = std::max(m, std::fabs(bd.value));
+  return m;
 }
 
 void FixHFRACFlow::couple_error(int k, double dp, double db)
@@ -2438,8 +2446,7 @@ double FixHFRACFlow::coarse_correction(const std::vector<double> &T, const std::
     error->all(FLERR, "Fix hfrac/flow: the fracture-cluster balance could not be solved");
   double pscale = 0.0;
   for (int n = 0; n < nnodes; n++) pscale = std::max(pscale, std::fabs(p[n]));
-  for (auto &bd : bnds)
-    if (bd.fixed) pscale = std::max(pscale, std::fabs(bd.value));    // a rate is no pressure
+  pscale = std::max(pscale, fixed_pressure_max());
   double cmax = 0.0;
   for (int k = 0; k < nsup; k++)
     for (auto &kv : z[k]) {

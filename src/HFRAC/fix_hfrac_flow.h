@@ -223,6 +223,7 @@ class FixHFRACFlow : public Fix, public HFRAC_NS::RelaxListener {
   double node_value(int node) const;
   void write_dump();
   void check_suction();
+  double fixed_pressure_max() const;
 };
 
 }    // namespace LAMMPS_NS
