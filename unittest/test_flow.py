@@ -115,6 +115,14 @@ def test_well_at_ten_times_its_rate_needs_the_floor(tmp):
     assert re.search(r"(relaxation|coupling with the relaxation did not converge) at step 1",
                      str(e.value))
     assert "suction of" in str(e.value)
+    # the error names the throat that swings: open at one solve, shut at the next, in most of
+    # the last sequence's solves (measured: 92 of 100, between 1e-4 and 0.149)
+    m = re.search(r"largest change of aperture was in (\d+) of the last (\d+) solves at the "
+                  r"broken throat of atoms \d+ and \d+ near \(\S+, \S+\), its aperture "
+                  r"between (\S+) and (\S+?)[ ,(]", str(e.value))
+    assert m, str(e.value)
+    count, solves, bmin, bmax = int(m[1]), int(m[2]), float(m[3]), float(m[4])
+    assert count > solves / 2 and bmax > 10 * bmin, m[0]
 
 
 def test_confined_well_holds_the_stress_while_fracturing(tmp):

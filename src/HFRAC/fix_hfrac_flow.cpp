@@ -1163,7 +1163,10 @@ bool FixHFRACFlow::relaxed(int k)
   }
   const int k_all = k;
   k -= seq_k0;    // the solves of the present sequence (of this sub-step; see the cut below)
-  if (k == 0) damp = 0.0;
+  if (k == 0) {
+    damp = 0.0;
+    seq_swing.clear();
+  }
   const double damp_used = damp;
   secant_ok = last_solve_relaxed;
   damping = true;
@@ -1185,11 +1188,23 @@ bool FixHFRACFlow::relaxed(int k)
     dp = std::max(dp, std::fabs(pn - p_prev[n]));
   }
   pscale = std::max(pscale, fixed_pressure_max());
+  int t_swing = -1;
   for (int t = 0; t < nthroats; t++)
     if (broken[t]) {
       bscale = std::max(bscale, aperture[t]);
-      if (b_prev[t] > 0.0) db = std::max(db, std::fabs(aperture[t] - b_prev[t]));
+      if (b_prev[t] > 0.0 && std::fabs(aperture[t] - b_prev[t]) > db) {
+        db = std::fabs(aperture[t] - b_prev[t]);
+        t_swing = t;
+      }
     }
+  if (t_swing >= 0) {
+    auto it = seq_swing.find(t_swing);
+    if (it == seq_swing.end()) it = seq_swing.insert({t_swing, {0.0, INFINITY, 0.0}}).first;
+    auto &sw = it->second;
+    sw[0] += 1.0;
+    sw[1] = std::min({sw[1], b_prev[t_swing], aperture[t_swing]});
+    sw[2] = std::max({sw[2], b_prev[t_swing], aperture[t_swing]});
+  }
   dp /= std::max(pscale, 1e-300);
   db /= std::max(bscale, 1e-300);
   const double couple_change = std::max(dp, db);
@@ -1332,13 +1347,35 @@ double FixHFRACFlow::fixed_pressure_max() const
 
 void FixHFRACFlow::couple_error(int k, double dp, double db)
 {
+  // the broken throat whose aperture changed the most in the most solves of the last sequence:
+  // where it swings between two apertures, its relaxation under the pressures has two
+  // equilibria, and no coupled answer lies on either (doc: Step cutting)
+  std::string swing;
+  int t_most = -1;
+  double most = 0.0;
+  for (auto &[t, sw] : seq_swing)
+    if (sw[0] > most) most = sw[0], t_most = t;
+  if (t_most >= 0) {
+    const Throat &th = throats[t_most];
+    double x = pore_cx[th.a], y = pore_cy[th.a];
+    if (th.b >= 0) x = 0.5 * (x + pore_cx[th.b]), y = 0.5 * (y + pore_cy[th.b]);
+    HFRAC_NS::Relaxer *relaxer = nullptr;
+    for (auto &ifix : modify->get_fix_list())
+      if ((relaxer = dynamic_cast<HFRAC_NS::Relaxer *>(ifix))) break;
+    const bool loose = relaxer && (relaxer->is_loose(th.ti) || relaxer->is_loose(th.tj));
+    swing = fmt::format("; the largest change of aperture was in {} of the last {} solves at the "
+                        "broken throat of atoms {} and {} near ({:.4g}, {:.4g}), its aperture "
+                        "between {:.3g} and {:.3g}{}",
+                        (int) most, k + 1, th.ti, th.tj, x, y, seq_swing[t_most][1],
+                        seq_swing[t_most][2], loose ? ", at a disc of a loose piece" : "");
+  }
   error->all(FLERR,
              "Fix hfrac/flow: the coupling with the relaxation did not converge at step {}: "
              "after {} solves the pressures changed by {:.3g} and the apertures by {:.3g} of "
              "their largest values (couple tol {:.3g}; the step cut {} times, to {:.3g} of "
              "its dt; below about fix hfrac/relax's tol the changes stop falling; see doc: "
-             "Coupling)",
-             update->ntimestep, k + 1, dp, db, couple_tol, step_cuts, dt_flow / update->dt);
+             "Coupling, Step cutting){}",
+             update->ntimestep, k + 1, dp, db, couple_tol, step_cuts, dt_flow / update->dt, swing);
 }
 
 /* ----------------------------------------------------------------------

@@ -18,6 +18,7 @@ FixStyle(hfrac/flow,FixHFRACFlow);
 #include "hfrac_listener.h"
 
 #include <array>
+#include <map>
 #include <memory>
 #include <string>
 #include <vector>
@@ -155,6 +156,9 @@ class FixHFRACFlow : public Fix, public HFRAC_NS::RelaxListener {
   void start_here();
   bigint ncuts = 0;
   void couple_error(int k, double dp, double db);
+  // per broken throat, over the present sequence: how often its aperture changed the most
+  // between two solves, and the smallest and largest aperture it had then (couple_error)
+  std::map<int, std::array<double, 3>> seq_swing;
   int step_couple;     // coupling solves in this step
   bigint ncouple;      // and in the run
   int couple_most;     // most in one sequence in this run
