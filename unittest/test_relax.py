@@ -215,7 +215,7 @@ BAD_FIX = [
     ("fix qs all hfrac/relax rewind 2", "Expected boolean parameter instead of '2'"),
     ("fix qs all hfrac/relax tol 1e-300", "Fix hfrac/relax tol must lie in [1e-12, 1), not 1e-300"),
     ("fix qs all hfrac/relax unconverged maybe", "Unknown fix hfrac/relax unconverged value maybe"),
-    ("fix qs all hfrac/relax loose free", "Unknown fix hfrac/relax loose value free: use hold or tether"),
+    ("fix qs all hfrac/relax loose loose", "Unknown fix hfrac/relax loose value loose: use hold, free or tether"),
     ("fix qs all hfrac/relax loose tether 0", "Fix hfrac/relax loose tether must lie in (0, 1], not 0"),
     ("fix qs all hfrac/relax loose tether", "Illegal fix hfrac/relax loose tether command: missing argument"),
     ("fix qs all hfrac/relax\nfix qs2 all hfrac/relax",
@@ -277,6 +277,47 @@ def test_loose_piece_tethered(tmp, lmps):
     assert lmp.numpy.extract_fix("qs", 0, 1, 3) < 1e-10     # and in equilibrium, the piece too
     assert y[ids >= 5] == pytest.approx(np.full(n - 4, F / K), rel=1e-6)
     assert np.all(y[(ids > 1) & (ids <= 4)] > 0.0)
+
+
+def pushed_chain(tmp, lmps, n, F, relax=""):
+    """A chain of n touching discs along x (radius 0.5, spacing 1) clamped at disc 1, its bond 4-5
+    missing (discs 5..n loose), disc 4 pushed by F in +x into disc 5; returns disc 4's x after
+    the relaxation, and the instance."""
+    xy = np.array([[float(i), 0.0] for i in range(n)])
+    bonds = np.array([[i, i + 1] for i in range(min(n, 4) - 1)] +
+                     [[i, i + 1] for i in range(4, n - 1)])
+    write_data(tmp / f"push{n}.data", Network(xy, np.full(n, 0.5), bonds.reshape(-1, 2),
+                                             (-2, n + 2, -5, 5)))
+    lmp = lmps()
+    commands(lmp, header(tmp / f"push{n}.data", bond_coeff="bond_coeff * kn 1.0 0 ratio 0.2"))
+    commands(lmp, f"""
+group clamp id 1
+group free subtract all clamp
+group tip id 4
+fix load tip addforce {F} 0.0 0.0
+fix qs free hfrac/relax tol 1e-12 break no {relax}
+run 0 post no
+""")
+    ids = lmp.numpy.extract_atom("id")
+    return lmp.numpy.extract_atom("x")[ids == 4, 0][0], lmp
+
+
+def test_loose_piece_free_has_no_contacts(tmp, lmps):
+    """loose free: the loose piece is held where it came loose, as with hold, but without
+    contacts. Disc 4 pushed into the loose piece then moves as if the piece were not there (the
+    bonded chain alone), where a held piece pushes back through the contact; the piece itself
+    stays where it is and is counted."""
+    F = 1e-3
+    x_free, lmp = pushed_chain(tmp, lmps, 10, F, "loose free")
+    assert lmp.numpy.extract_fix("qs", 0, 1, 8) == 6             # discs 5..10 loose
+    ids = lmp.numpy.extract_atom("id")
+    x = lmp.numpy.extract_atom("x")[:, 0]
+    assert np.all(x[ids >= 5] == np.arange(4.0, 10.0))            # and not moved
+    x_alone, _ = pushed_chain(tmp, lmps, 4, F)
+    x_hold, _ = pushed_chain(tmp, lmps, 10, F, "loose hold")
+    assert x_alone - 3.0 > 1e-4                                  # the chain stretched
+    assert x_free == pytest.approx(x_alone, abs=1e-9 * x_alone)
+    assert x_hold - 3.0 < 0.5 * (x_alone - 3.0)                  # the held piece pushes back
 
 
 def test_unconverged_relaxation_stops_or_breaks_nothing(tmp):

@@ -81,7 +81,7 @@ def wellbore_area():
 
 
 def run(out, seed, np_=1, steps=400, dt=0.5, progress=False, K_m=K_M, surround=0.0,
-        loose="wall"):
+        loose="wall", hold="hold"):
     os.makedirs(os.path.join(out, "frames"), exist_ok=True)
     data = os.path.join(out, "hwell.data")
     if not os.path.exists(data):
@@ -92,11 +92,13 @@ def run(out, seed, np_=1, steps=400, dt=0.5, progress=False, K_m=K_M, surround=0
     par = inputs(K_m)
     par["surround"] = surround
     par["loose"] = loose
+    par["hold"] = hold
     v = {"data": "hwell.data", "width": W, "height": H, "x0": X0, "x1": X1, "hp": HP, "xa": XA,
          "q": par["q"], "wstore": wellbore_area(), "lam": par["lam"], "km": par["km"],
          "aperture": vertical.APERTURE, "fstore": par["fstore"], "sxx": par["sxx"],
          "syy": par["syy"], "pw0": par["sxx"], "dt": dt, "steps": steps, "ystop": 0.7 * H,
-         "seed": seed, "dump": 10, "surround": surround, "loose": loose}
+         "seed": seed, "dump": 10, "surround": surround, "loose": loose,
+         "hold": hold}
     v.update({f"p{k + 1}": x for k, x in enumerate(PERFS)})
     for f in ("breaks.txt", "steps.txt"):
         if os.path.exists(os.path.join(out, f)):
@@ -235,6 +237,9 @@ def main(argv=None):
                          "the tractions alone)")
     ap.add_argument("--loose", default="wall", choices=["wall", "open"],
                     help="fix hfrac/flow loose (default wall)")
+    ap.add_argument("--hold", default="hold",
+                    help='loose pieces: hold (default), free (held, without contacts) or '
+                         '"tether K" (fix hfrac/relax loose)')
     ap.add_argument("--movie", action="store_true")
     ap.add_argument("--progress", action="store_true")
     ap.add_argument("--out", default=os.path.join(os.getcwd(), "horizontal_well"))
@@ -247,12 +252,12 @@ def main(argv=None):
         t0 = time.perf_counter()
         try:
             wall, par = run(out, seed, a.np, a.steps, progress=a.progress, K_m=a.Km,
-                            surround=surround, loose=a.loose)
+                            surround=surround, loose=a.loose, hold=a.hold)
         except RuntimeError as e:
             # measured up to where it stopped, with the message in result.json
             stopped = hrun.error_line(str(e))
             wall = time.perf_counter() - t0
-            par = dict(inputs(a.Km), surround=surround, loose=a.loose)
+            par = dict(inputs(a.Km), surround=surround, loose=a.loose, hold=a.hold)
             print(f"  stopped: {stopped}", flush=True)
             if not (os.path.exists(os.path.join(out, "steps.txt")) and
                     fracture.frames(os.path.join(out, "frames", "pores"))):

@@ -184,7 +184,8 @@ def main(argv=None):
                     help="end once more than this fraction of the discs is in loose pieces "
                          "(held where they came loose; default 0.1)")
     ap.add_argument("--hold", default="hold",
-                    help='loose pieces: hold (default) or "tether K" (fix hfrac/relax loose)')
+                    help='loose pieces: hold (default), free (held, without contacts) or "tether K" '
+                         '(fix hfrac/relax loose)')
     ap.add_argument("--np", type=int, default=1)
     ap.add_argument("--no-plots", action="store_true")
     ap.add_argument("--out", default=os.path.join(HERE, "out"))

@@ -324,7 +324,8 @@ def main(argv=None):
                     help="parameter set in potentials/ (default huang2013; the rates, K_m and the "
                          "physical equivalent are computed from huang2013's measured E' and K_Ic)")
     ap.add_argument("--hold", default="hold",
-                    help='loose pieces: hold (default) or "tether K" (fix hfrac/relax loose)')
+                    help='loose pieces: hold (default), free (held, without contacts) or "tether K" '
+                         '(fix hfrac/relax loose)')
     ap.add_argument("--loose", default=None, choices=["wall", "open"],
                     help="broken throats at loose pieces: open (they conduct at the smaller "
                          "disc's radius; the default of the coupled scheme) or wall (their "

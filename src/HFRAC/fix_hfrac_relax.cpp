@@ -97,6 +97,7 @@ FixHFRACRelax::FixHFRACRelax(LAMMPS *_lmp, int narg, char **arg) :
 {
   method = NEWTON;
   tether = 0.0;
+  loose_free = false;
   spring_assemble = false;
   breakflag = 1;
   maxiter = -1;
@@ -173,8 +174,12 @@ FixHFRACRelax::FixHFRACRelax(LAMMPS *_lmp, int narg, char **arg) :
                    arg[iarg + 1]);
     } else if (strcmp(arg[iarg], "loose") == 0) {
       need("loose");
+      loose_free = false;
       if (strcmp(arg[iarg + 1], "hold") == 0) {
         tether = 0.0;
+      } else if (strcmp(arg[iarg + 1], "free") == 0) {
+        tether = 0.0;
+        loose_free = true;
       } else if (strcmp(arg[iarg + 1], "tether") == 0) {
         if (iarg + 3 > narg) utils::missing_cmd_args(FLERR, "fix hfrac/relax loose tether", error);
         tether = utils::numeric(FLERR, arg[iarg + 2], false, lmp);
@@ -183,7 +188,8 @@ FixHFRACRelax::FixHFRACRelax(LAMMPS *_lmp, int narg, char **arg) :
                      tether);
         iarg++;
       } else
-        error->all(FLERR, iarg + 1, "Unknown fix hfrac/relax loose value {}: use hold or tether",
+        error->all(FLERR, iarg + 1,
+                   "Unknown fix hfrac/relax loose value {}: use hold, free or tether",
                    arg[iarg + 1]);
     } else if (strcmp(arg[iarg], "symmetry") == 0) {
       if (iarg + 3 > narg) utils::missing_cmd_args(FLERR, "fix hfrac/relax symmetry", error);
@@ -238,6 +244,9 @@ FixHFRACRelax::FixHFRACRelax(LAMMPS *_lmp, int narg, char **arg) :
 
 FixHFRACRelax::~FixHFRACRelax()
 {
+  // the pair style outlives this fix only in a clear or unfix (LAMMPS deletes force first)
+  auto *pair = force && force->pair ? dynamic_cast<PairHFRACContact *>(force->pair) : nullptr;
+  if (pair && pair->inert == &loose) pair->inert = nullptr;
   if (logfp) fclose(logfp);
   delete[] logname;
   delete solver;
@@ -274,6 +283,8 @@ void FixHFRACRelax::init()
   if (force->pair && !contact)
     error->all(FLERR, "Fix hfrac/relax supports pair_style hfrac/contact only, not {}",
                force->pair_style);
+  // loose free: the pair style skips the contacts of the discs this fix finds loose
+  if (contact) contact->inert = loose_free ? &loose : nullptr;
   // two would call each other's post_force without end (energy_force)
   for (auto &ifix : modify->get_fix_by_style("^hfrac/relax$"))
     if (ifix != this)
@@ -860,6 +871,7 @@ void FixHFRACRelax::assemble_local(std::vector<double> &elems)
       if (force->special_lj[(j >> SBBITS) & 3] == 0.0) continue;
       j &= NEIGHMASK;
       if (j >= nlocal && !force->newton_pair && tag[j] < tag[i]) continue;
+      if (loose_free && (is_loose(tag[i]) || is_loose(tag[j]))) continue;    // as the pair style
       const double dx = x[j][0] - x[i][0], dy = x[j][1] - x[i][1];
       const double r2 = dx * dx + dy * dy, dc = contact->contact_distance(i, j);
       if (r2 >= dc * dc) continue;
@@ -1649,7 +1661,11 @@ void FixHFRACRelax::post_run()
     utils::logmesg(lmp,
                    "fix hfrac/relax: {} discs in loose pieces ({} where they came loose), {} "
                    "damped Newton steps, {} relaxations stopped above tol\n",
-                   nloose, tether > 0.0 ? "tethered" : "held", ndamped, nunbalanced);
+                   nloose,
+                   tether > 0.0     ? "tethered"
+                       : loose_free ? "held, without contacts,"
+                                    : "held",
+                   ndamped, nunbalanced);
   if (comm->me == 0 && ntiming[T_REBREAK])
     utils::logmesg(lmp,
                    "fix hfrac/relax: {} removals with their relaxations took {:.4f} s ({:.4g} ms "

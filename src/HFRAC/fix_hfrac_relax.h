@@ -106,6 +106,7 @@ class FixHFRACRelax : public Fix, public HFRAC_NS::Relaxer {
   // where they are (see the .cpp). The graph is replicated by tag on every rank.
   std::vector<std::vector<tagint>> beam_adj;    // tag -> bonded tags
   std::vector<char> held_tag, loose;            // by tag: outside the group; in a loose piece
+  bool loose_free;                              // loose free: loose pieces without contacts
   bigint nloose;                                // discs in loose pieces now
   bool graph_built;
   void find_loose();

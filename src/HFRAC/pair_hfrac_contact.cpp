@@ -77,6 +77,8 @@ void PairHFRACContact::compute(int eflag, int vflag)
   int *numneigh = list->numneigh;
   int **firstneigh = list->firstneigh;
 
+  tagint *tag = atom->tag;
+  const bool any_inert = inert && !inert->empty();
   for (int ii = 0; ii < inum; ii++) {
     const int i = ilist[ii];
     const int itype = type[i];
@@ -86,6 +88,7 @@ void PairHFRACContact::compute(int eflag, int vflag)
       int j = jlist[jj];
       if (special_lj[sbmask(j)] == 0.0) continue;
       j &= NEIGHMASK;
+      if (any_inert && (is_inert(tag[i]) || is_inert(tag[j]))) continue;
       const double delx = x[i][0] - x[j][0];
       const double dely = x[i][1] - x[j][1];
       const double rsq = delx * delx + dely * dely;
@@ -252,7 +255,7 @@ double PairHFRACContact::single(int i, int j, int itype, int jtype, double rsq,
                                 double /*factor_coul*/, double factor_lj, double &fforce)
 {
   fforce = 0.0;
-  if (factor_lj == 0.0) return 0.0;
+  if (factor_lj == 0.0 || is_inert(atom->tag[i]) || is_inert(atom->tag[j])) return 0.0;
   const double dc = contact_distance(i, j);
   if (rsq >= dc * dc) return 0.0;
   const double r = std::sqrt(rsq);

@@ -13,6 +13,8 @@ PairStyle(hfrac/contact,PairHFRACContact);
 
 #include "pair.h"
 
+#include <vector>
+
 namespace LAMMPS_NS {
 
 class PairHFRACContact : public Pair {
@@ -35,6 +37,14 @@ class PairHFRACContact : public Pair {
   // contact distance of local atoms i, j: r_i + r_j, or the reference distance if smaller
   double contact_distance(int i, int j) const;
   double stiffness(int itype, int jtype) const { return kc[itype][jtype]; }
+
+  // discs (by tag, nonzero: inert) whose contacts are switched off: the loose pieces of fix
+  // hfrac/relax loose free, set by that fix; null: none
+  const std::vector<char> *inert = nullptr;
+  bool is_inert(tagint tag) const
+  {
+    return inert && tag >= 0 && tag < (tagint) inert->size() && (*inert)[tag];
+  }
 
   /* The contact law, one kernel for compute(), single() and the relaxation: overlap delta of
      discs with contact distance dc. The stiffness rises linearly from 0 to k over the onset
