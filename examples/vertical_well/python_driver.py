@@ -65,7 +65,7 @@ fix flow all hfrac/flow lambda {par['lam']} porosity 0.1 kmatrix {par['km']} ape
     pores {data}.triangles force cell couple 1e-6 100 matrix no cavitation 0 loose open &
     dump 10 {out}/frames/pores
 fix conf all hfrac/confine sxx {vertical.S_CONF} syy {vertical.S_CONF} pores {data}.triangles region notwell
-fix qs mobile hfrac/relax tol 1e-8 maxiter 50 symmetry roller y log {out}/breaks.txt
+fix qs mobile hfrac/relax tol 1e-8 maxiter 50 symmetry roller y loose free log {out}/breaks.txt
 thermo 0
 """)
     rows = []

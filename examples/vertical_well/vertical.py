@@ -53,8 +53,9 @@ T_REACH = 40.0
 # (the flow solved once at the start of each step, no floor, eq. 10's force, every aperture
 # the geometry's: loose wall), dumped every step: most of its runs stop on an error (a relaxation above tol, a disc pushed out of the box,
 # the confinement), and are measured at their last finished step
-SCHEMES = {"coupled": {},
-           "paper": {"couple": "no", "cav": "no", "force": "yes", "dump": 1, "loose": "wall"}}
+SCHEMES = {"coupled": {"hold": "free"},
+           "paper": {"couple": "no", "cav": "no", "force": "yes", "dump": 1, "loose": "wall",
+                     "hold": "hold"}}
 
 
 def inputs(width, case, K_m_high=K_M_HIGH):
@@ -323,9 +324,10 @@ def main(argv=None):
     ap.add_argument("--pot", default="huang2013",
                     help="parameter set in potentials/ (default huang2013; the rates, K_m and the "
                          "physical equivalent are computed from huang2013's measured E' and K_Ic)")
-    ap.add_argument("--hold", default="hold",
-                    help='loose pieces: hold (default), free (held, without contacts) or "tether K" '
-                         '(fix hfrac/relax loose)')
+    ap.add_argument("--hold", default=None,
+                    help='loose pieces: free (held, without contacts; the default of the coupled '
+                         'scheme), hold (the paper\'s scheme\'s) or "tether K" (fix hfrac/relax '
+                         'loose; README: A decade either side of K_m)')
     ap.add_argument("--loose", default=None, choices=["wall", "open"],
                     help="broken throats at loose pieces: open (they conduct at the smaller "
                          "disc's radius; the default of the coupled scheme) or wall (their "
@@ -356,7 +358,8 @@ def main(argv=None):
             try:
                 wall, par = run_case(out, case, a.width, seed, a.np, a.steps, a.dt, a.progress,
                                      a.matrix,
-                                     extra=dict(SCHEMES[a.scheme], pot=a.pot, hold=a.hold,
+                                     extra=dict(SCHEMES[a.scheme], pot=a.pot,
+                                                **({"hold": a.hold} if a.hold else {}),
                                                 **({"loose": a.loose} if a.loose else {})),
                                      K_m_high=a.Km)
             except RuntimeError as e:
