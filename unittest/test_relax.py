@@ -311,8 +311,8 @@ def test_loose_piece_free_has_no_contacts(tmp, lmps):
     x_free, lmp = pushed_chain(tmp, lmps, 10, F, "loose free")
     assert lmp.numpy.extract_fix("qs", 0, 1, 8) == 6             # discs 5..10 loose
     ids = lmp.numpy.extract_atom("id")
-    x = lmp.numpy.extract_atom("x")[:, 0]
-    assert np.all(x[ids >= 5] == np.arange(4.0, 10.0))            # and not moved
+    x = lmp.numpy.extract_atom("x")[np.argsort(ids), 0]
+    assert np.all(x[4:] == np.arange(4.0, 10.0))                  # and not moved
     x_alone, _ = pushed_chain(tmp, lmps, 4, F)
     x_hold, _ = pushed_chain(tmp, lmps, 10, F, "loose hold")
     assert x_alone - 3.0 > 1e-4                                  # the chain stretched
