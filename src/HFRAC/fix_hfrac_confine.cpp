@@ -197,9 +197,7 @@ void FixHFRACConfine::post_force(int)
    through to the loaded boundary). Checked after every relaxation that reached tol. */
 bool FixHFRACConfine::relaxed(int)
 {
-  HFRAC_NS::Relaxer *relaxer = nullptr;
-  for (auto *ifix : modify->get_fix_list())
-    if ((relaxer = dynamic_cast<HFRAC_NS::Relaxer *>(ifix))) break;
+  HFRAC_NS::Relaxer *relaxer = HFRAC_NS::find_relaxer(modify);
   if (!relaxer) return false;
   const tagint ntag = force_by_tag.size() / 2 - 1;
   int nmine = 0, nall;

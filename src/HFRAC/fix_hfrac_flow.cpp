@@ -1359,9 +1359,7 @@ void FixHFRACFlow::couple_error(int k, double dp, double db)
     const Throat &th = throats[t_most];
     double x = pore_cx[th.a], y = pore_cy[th.a];
     if (th.b >= 0) x = 0.5 * (x + pore_cx[th.b]), y = 0.5 * (y + pore_cy[th.b]);
-    HFRAC_NS::Relaxer *relaxer = nullptr;
-    for (auto &ifix : modify->get_fix_list())
-      if ((relaxer = dynamic_cast<HFRAC_NS::Relaxer *>(ifix))) break;
+    HFRAC_NS::Relaxer *relaxer = HFRAC_NS::find_relaxer(modify);
     const bool loose = relaxer && (relaxer->is_loose(th.ti) || relaxer->is_loose(th.tj));
     swing = fmt::format("; the largest change of aperture was in {} of the last {} solves at the "
                         "broken throat of atoms {} and {} near ({:.4g}, {:.4g}), its aperture "
@@ -1400,9 +1398,7 @@ static constexpr int NEWTON_FLOOR = 10;    // most candidates of the floor in a 
 
 void FixHFRACFlow::newton_step(const std::vector<double> &x)
 {
-  HFRAC_NS::Relaxer *relaxer = nullptr;
-  for (auto &ifix : modify->get_fix_list())
-    if ((relaxer = dynamic_cast<HFRAC_NS::Relaxer *>(ifix))) break;
+  HFRAC_NS::Relaxer *relaxer = HFRAC_NS::find_relaxer(modify);
   if (!relaxer || !forceflag) return;
   const double dt = dt_flow;
   const tagint ntag = sample_ptr.size() - 2;
@@ -1708,10 +1704,7 @@ void FixHFRACFlow::check_suction()
 void FixHFRACFlow::update_apertures()
 {
   // loose open: the loose pieces of fix hfrac/relax (held or tethered where they came loose)
-  HFRAC_NS::Relaxer *relaxer = nullptr;
-  if (loose_open)
-    for (auto &ifix : modify->get_fix_list())
-      if ((relaxer = dynamic_cast<HFRAC_NS::Relaxer *>(ifix))) break;
+  HFRAC_NS::Relaxer *relaxer = loose_open ? HFRAC_NS::find_relaxer(modify) : nullptr;
   std::vector<double> mine;
   double **x = atom->x;
   for (int t = 0; t < nthroats; t++) {

@@ -13,7 +13,9 @@
 #ifndef LMP_HFRAC_LISTENER_H
 #define LMP_HFRAC_LISTENER_H
 
+#include "fix.h"
 #include "lmptype.h"
+#include "modify.h"
 
 #include <vector>
 
@@ -40,6 +42,14 @@ namespace HFRAC_NS {
     // where it came loose; the same on every rank
     virtual bool is_loose(tagint tag) const = 0;
   };
+
+  // the fix that offers the linear response and the loose pieces (fix hfrac/relax), or null
+  inline Relaxer *find_relaxer(Modify *modify)
+  {
+    for (auto *ifix : modify->get_fix_list())
+      if (auto *r = dynamic_cast<Relaxer *>(ifix)) return r;
+    return nullptr;
+  }
 
   // Springs that tie discs to fixed points (fix hfrac/confine surround). fix hfrac/relax adds
   // their forces, energy and stiffness, and a disc on a spring anchors its piece of the beam
