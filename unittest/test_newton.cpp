@@ -193,3 +193,35 @@ TEST(NewtonSolver, DampedSolveNeedsPositiveDefinite)
   EXPECT_GT(du.dot(rhs), 0.0);    // a descent direction of the potential
   EXPECT_FALSE(s.have_factor);    // the factor is not K's any more
 }
+
+TEST(NewtonSolver, SolveOnTheReachMatchesTheFullSolve)
+{
+  std::mt19937 rng(5);
+  Case c(30, 20, rng);
+  NewtonSolver s;
+  load(s, c);
+  EXPECT_FALSE(s.exact());    // no factor yet
+  ASSERT_TRUE(s.factor());
+  EXPECT_TRUE(s.exact());
+  // a load on a few dofs of one corner, read there and at a few dofs far off
+  const int n = 3 * c.nmobile;
+  std::vector<int> in = {0, 1, 5, 40, 41}, out = {0, 2, 41, 300, n - 1, n - 3};
+  std::vector<double> b = {1.0, -2.0, 0.5, 3.0, -1.5};
+  Eigen::VectorXd rhs = Eigen::VectorXd::Zero(n);
+  for (size_t k = 0; k < in.size(); k++) rhs[in[k]] = b[k];
+  const Eigen::VectorXd full = s.ldlt.solve(rhs);
+  std::vector<double> x(out.size());
+  for (int pass = 0; pass < 2; pass++) {    // twice: the scratch is clean between calls
+    s.ldlt.solve_on(in, b.data(), out, x.data());
+    for (size_t k = 0; k < out.size(); k++) EXPECT_EQ(x[k], full[out[k]]) << "dof " << out[k];
+  }
+  // and the values are K^-1 b
+  const Eigen::VectorXd ref = c.dense(c.elems).ldlt().solve(rhs);
+  for (size_t k = 0; k < out.size(); k++)
+    EXPECT_NEAR(x[k], ref[out[k]], 1e-8 * ref.cwiseAbs().maxCoeff());
+  // K filled anew: the factor is not known to be K's until it is K's again
+  ASSERT_TRUE(s.fill(c.nmobile, s.elems, c.nel(), REG));
+  EXPECT_FALSE(s.exact());
+  ASSERT_TRUE(s.factor());
+  EXPECT_TRUE(s.exact());
+}

@@ -1420,8 +1420,12 @@ void FixHFRACFlow::newton_step(const std::vector<double> &x)
     out.assign(nnodes, 0.0);
     for (int r = 0; r < nrows; r++) out[node_of_row[r]] = all[r];
   };
-  // (I - G') v
+  // (I - G') v; the response is read at the discs of the open broken throats only
   std::vector<double> floc(2 * (ntag + 1)), fall(floc.size()), du;
+  std::vector<tagint> need;
+  for (int t = 0; t < nthroats; t++)
+    if (broken[t] && (open_dir[2 * t] != 0.0 || open_dir[2 * t + 1] != 0.0))
+      need.push_back(throats[t].ti), need.push_back(throats[t].tj);
   bool ok = true;
   auto op = [&](const std::vector<double> &v, std::vector<double> &out) {
     std::fill(floc.begin(), floc.end(), 0.0);
@@ -1431,7 +1435,7 @@ void FixHFRACFlow::newton_step(const std::vector<double> &x)
       disc_force(t, &v, &floc[2 * t]);
     }
     MPI_Allreduce(floc.data(), fall.data(), floc.size(), MPI_DOUBLE, MPI_SUM, world);
-    ok = ok && relaxer->linear_response(fall, du);
+    ok = ok && relaxer->linear_response(fall, du, &need);
     std::vector<double> dr(nnodes, 0.0);
     for (int n = 0; n < nnodes; n++) dr[n] = -beta[n] * v[n] / dt;
     if (ok)

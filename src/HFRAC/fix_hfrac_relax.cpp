@@ -751,7 +751,8 @@ void FixHFRACRelax::build_mobile_index()
   solver->have_pattern = solver->have_factor = false;
 }
 
-bool FixHFRACRelax::linear_response(const std::vector<double> &f, std::vector<double> &du)
+bool FixHFRACRelax::linear_response(const std::vector<double> &f, std::vector<double> &du,
+                                    const std::vector<tagint> *need)
 {
   int ok = method == NEWTON && solver->have_pattern;
   MPI_Bcast(&ok, 1, MPI_INT, 0, world);
@@ -776,12 +777,34 @@ bool FixHFRACRelax::linear_response(const std::vector<double> &f, std::vector<do
       rhs[3 * a + 1] = f[2 * t + 1];
       if (!sym.empty() && sym[t]) rhs[3 * a + sym_dir] = 0.0;
     }
-    int nlin = 0, nfac = 0;
-    status = solver->solve(rhs, x, 1e-10 * rhs.norm(), refactor_iters, nlin, nfac);
-    if (status == 0 && x.allFinite())
-      Eigen::Map<Eigen::VectorXd>(out.data(), 3 * nmobile) = x;
-    else
-      status = 1;
+    if (need && solver->exact()) {
+      // the factor is K's: one solve, over the reach of the loaded and the wanted dofs only
+      // (hfrac_ldlt.h, solve_on), where CG would take one iteration of full solves. Measured on
+      // the vertical well (examples/vertical_well): see doc, Linear response
+      std::vector<int> in, want;
+      std::vector<double> b;
+      for (int r = 0; r < rhs.size(); r++)
+        if (rhs[r] != 0.0) in.push_back(r), b.push_back(rhs[r]);
+      for (tagint t : *need) {
+        const int a = t >= 0 && t < ntag ? mobile_index[t] : -1;
+        if (a >= 0) want.push_back(3 * a), want.push_back(3 * a + 1);
+      }
+      std::sort(want.begin(), want.end());
+      want.erase(std::unique(want.begin(), want.end()), want.end());
+      std::vector<double> xw(want.size());
+      solver->ldlt.solve_on(in, b.data(), want, xw.data());
+      for (size_t k = 0; k < want.size(); k++) {
+        if (!std::isfinite(xw[k])) status = 1;
+        out[want[k]] = xw[k];
+      }
+    } else {
+      int nlin = 0, nfac = 0;
+      status = solver->solve(rhs, x, 1e-10 * rhs.norm(), refactor_iters, nlin, nfac);
+      if (status == 0 && x.allFinite())
+        Eigen::Map<Eigen::VectorXd>(out.data(), 3 * nmobile) = x;
+      else
+        status = 1;
+    }
   }
   MPI_Bcast(&status, 1, MPI_INT, 0, world);
   if (status) return false;

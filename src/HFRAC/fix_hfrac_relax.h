@@ -47,7 +47,8 @@ class FixHFRACRelax : public Fix, public HFRAC_NS::Relaxer {
   // forces and torques of the present state (final: the evaluation left for output, see the
   // .cpp); the energies are left in the styles for LAMMPS's output, not reduced here
   void energy_force(int vflag, bool final = false);
-  bool linear_response(const std::vector<double> &f, std::vector<double> &du) override;
+  bool linear_response(const std::vector<double> &f, std::vector<double> &du,
+                       const std::vector<tagint> *need = nullptr) override;
   bool is_loose(tagint tag) const override
   {
     return tag >= 0 && tag < (tagint) loose.size() && loose[tag];

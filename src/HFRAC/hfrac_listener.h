@@ -33,11 +33,12 @@ namespace HFRAC_NS {
   // du = K^-1 f with K the stiffness of the last relaxation, f and du by tag (x and y of tag t
   // at 2 t and 2 t + 1, the same on every rank; rotations free, held discs fixed, entries of
   // discs that are not mobile ignored and returned as 0). Called on every rank; false where no
-  // stiffness is at hand.
+  // stiffness is at hand. With need, du may be returned at need's tags only (0 elsewhere).
   class Relaxer {
    public:
     virtual ~Relaxer() noexcept(false) = default;
-    virtual bool linear_response(const std::vector<double> &f, std::vector<double> &du) = 0;
+    virtual bool linear_response(const std::vector<double> &f, std::vector<double> &du,
+                                 const std::vector<tagint> *need = nullptr) = 0;
     // true if the disc with this tag is in a loose piece (no beam path to a held disc), held
     // where it came loose; the same on every rank
     virtual bool is_loose(tagint tag) const = 0;

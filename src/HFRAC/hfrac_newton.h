@@ -55,10 +55,15 @@ namespace HFRAC_NS {
     std::vector<double> elems;    // the elements K holds, sorted (element_less)
     std::vector<double> held;     // the elements the factor holds, sorted
 
+    // true while the factor is K's own (up to the rounding of its modifications): just
+    // factorised from K, or K filled from the elements the factor holds
+    bool exact() const { return have_factor && (k_held || fresh); }
+
     bool factor()
     {
       ldlt.factorize(K);
       have_factor = (ldlt.info() == Eigen::Success);
+      fresh = have_factor;
       if (!k_held) held = elems;    // else K already holds the elements of held
       return have_factor;
     }
@@ -240,7 +245,7 @@ namespace HFRAC_NS {
         double &d = Kd.coeffRef(r, r);
         d += mu * std::max(std::fabs(d), floor);    // |d|: a negative diagonal is damped too
       }
-      have_factor = false;
+      have_factor = fresh = false;
       ldlt.factorize(Kd);
       if (ldlt.info() != Eigen::Success || !(ldlt.vectorD().minCoeff() > 0.0)) return false;
       du = ldlt.solve(rhs);
@@ -306,6 +311,7 @@ namespace HFRAC_NS {
     // fill K from the elements; false if an element lies outside the pattern
     bool fill(int n, const std::vector<double> &e, size_t nelem, double reg)
     {
+      fresh = false;
       double *v = K.valuePtr();
       std::fill(v, v + K.nonZeros(), 0.0);
       for (size_t k = 0; k < nelem; k++) {
@@ -315,6 +321,9 @@ namespace HFRAC_NS {
       for (int r = 0; r < 3 * n; r++) v[find(r, r)] += reg;
       return true;
     }
+
+   private:
+    bool fresh = false;    // the factor is K's: factorised from it, K not filled since
   };
 
 }    // namespace HFRAC_NS
