@@ -1426,14 +1426,22 @@ void FixHFRACFlow::newton_step(const std::vector<double> &x)
   for (int t = 0; t < nthroats; t++)
     if (broken[t] && (open_dir[2 * t] != 0.0 || open_dir[2 * t + 1] != 0.0))
       need.push_back(throats[t].ti), need.push_back(throats[t].tj);
+  // v is 0 off the unknowns (every node with matrix flow, else the fractures' nodes): the discs
+  // whose force stencil reaches none of them get no force
+  std::vector<int> loaded;
+  for (int i = 0; i < atom->nlocal; i++) {
+    const tagint t = atom->tag[i];
+    if (t > ntag || !(atom->mask[i] & groupbit) || atom->nspecial[i][0] == 0) continue;
+    if (t + 1 >= (tagint) force_ptr.size()) continue;
+    bool reach = matrixflow;
+    for (int k = force_ptr[t]; !reach && k < force_ptr[t + 1]; k++)
+      reach = force_node[k] >= 0 && row_of_node[force_node[k]] >= 0;
+    if (reach) loaded.push_back(i);
+  }
   bool ok = true;
   auto op = [&](const std::vector<double> &v, std::vector<double> &out) {
     std::fill(floc.begin(), floc.end(), 0.0);
-    for (int i = 0; i < atom->nlocal; i++) {
-      const tagint t = atom->tag[i];
-      if (t > ntag || !(atom->mask[i] & groupbit) || atom->nspecial[i][0] == 0) continue;
-      disc_force(t, &v, &floc[2 * t]);
-    }
+    for (int i : loaded) disc_force(atom->tag[i], &v, &floc[2 * atom->tag[i]]);
     MPI_Allreduce(floc.data(), fall.data(), floc.size(), MPI_DOUBLE, MPI_SUM, world);
     ok = ok && relaxer->linear_response(fall, du, &need);
     std::vector<double> dr(nnodes, 0.0);

@@ -94,7 +94,9 @@ namespace HFRAC_NS {
       const int n = m_matrix.rows();
       if (w.size() != n) w = Eigen::VectorXd::Zero(n);
       if ((int) mark.size() != n) mark.assign(n, 0);
-      auto perm = [&](int dof) { return m_P.size() ? m_P.indices()[dof] : dof; };
+      auto perm = [&](int dof) {
+        return m_P.size() ? m_P.indices()[dof] : dof;
+      };
       reach.clear();
       for (const std::vector<int> *list : {&in, &out})
         for (int dof : *list)
@@ -111,7 +113,7 @@ namespace HFRAC_NS {
         if (t != 0.0)
           for (int q = Lp[j]; q < Lp[j + 1]; q++) w[Li[q]] -= t * Lx[q];
       }
-      for (int j : reach) w[j] = (1.0 / m_diag[j]) * w[j];    // D^-1
+      for (int j : reach) w[j] = (1.0 / m_diag[j]) * w[j];          // D^-1
       for (auto it = reach.rbegin(); it != reach.rend(); ++it) {    // L^T z = y
         double t = w[*it];
         for (int q = Lp[*it]; q < Lp[*it + 1]; q++) t -= Lx[q] * w[Li[q]];
@@ -122,8 +124,8 @@ namespace HFRAC_NS {
     }
 
    private:
-    Eigen::VectorXd w;            // scratch, zero between calls
-    std::vector<char> mark;       // scratch of solve_on, zero between calls
+    Eigen::VectorXd w;         // scratch, zero between calls
+    std::vector<char> mark;    // scratch of solve_on, zero between calls
     std::vector<int> reach;
   };
 
