@@ -112,8 +112,8 @@ def test_well_at_ten_times_its_rate_needs_the_floor(tmp):
     # the relaxation's maxiter at 100 (doc: fix hfrac/flow, Coupling). Run with maxiter 100: at
     # in.well's 30, since the linear responses are solved over their reach (doc: fix
     # hfrac/relax, Linear response; the same values to rounding), the coupling's path reaches a
-    # relaxation of a disc held by one beam under 2 f_ref of fluid load, whose stiffness the
-    # tangent lacks, that creeps from 2.7e-7 to 3.2e-8 in 22 iterations and stops there
+    # relaxation of a disc held by one beam under 2 f_ref of fluid load that creeps from 2.7e-7
+    # to 3.2e-8 in 22 iterations (judged by the potential; the cause not measured) and stops
     with pytest.raises(RuntimeError) as e:
         verify.balance(str(tmp), seed=3, q=1.5e-3, steps=2, name="nofloor", cav="no", maxiter=100)
     assert re.search(r"(relaxation|coupling with the relaxation did not converge) at step 1",
