@@ -1,7 +1,7 @@
 // GoogleTest checks of the Newton linear algebra of fix hfrac/relax (hfrac_newton.h), outside
 // LAMMPS: assembly from element blocks, the solve, the factor following changed elements, the
-// removal of a beam from matrix and factor, and the damped solve, each against a dense solve of
-// the matrix the elements make.
+// removal of a beam from matrix and factor, the damped solve and the solve over the reach of a
+// few dofs (hfrac_ldlt.h solve_on), each against a dense solve of the matrix the elements make.
 #include "hfrac_newton.h"
 
 #include <Eigen/Dense>
