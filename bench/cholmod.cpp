@@ -77,10 +77,12 @@ void rank_one_terms(const Beam &e, std::vector<int> &dofs, std::vector<Eigen::Ve
 int main(int argc, char **argv)
 {
   if (argc < 3) {
-    std::fprintf(stderr, "usage: cholmod DATAFILE REPEATS\n");
+    std::fprintf(stderr, "usage: cholmod DATAFILE REPEATS [ORDERING]\n");
     return 2;
   }
   const int repeats = std::atoi(argv[2]);
+  // CHOLMOD's analysis with this one ordering (2 AMD, 3 METIS, 4 NESDIS); default: its own choice
+  const int ordering = argc > 3 ? std::atoi(argv[3]) : -1;
   std::ifstream in(argv[1]);
   std::string line;
   int natoms = 0;
@@ -217,12 +219,17 @@ int main(int argc, char **argv)
   A.packed = 1;
   cholmod_dense *b = cholmod_zeros(n, 1, CHOLMOD_REAL, &cc);
   std::copy(rhs.data(), rhs.data() + n, (double *) b->x);
-  double c_factor[2], c_solve[2], c_resid[2], c_rm = 0.0, c_lnz = 0.0;
+  double c_factor[2], c_solve[2], c_resid[2], c_rm = 0.0, c_lnz = 0.0, c_flops = 0.0;
   const char *mode[2] = {"supernodal", "simplicial"};
   for (int s = 0; s < 2; s++) {
     cc.supernodal = s == 0 ? CHOLMOD_AUTO : CHOLMOD_SIMPLICIAL;
     cc.final_ll = 0;
+    if (ordering >= 0) {
+      cc.nmethods = 1;
+      cc.method[0].ordering = ordering;
+    }
     cholmod_factor *L = cholmod_analyze(&A, &cc);
+    c_flops = cc.fl;
     c_lnz = cc.lnz;    // nonzeros of L in CHOLMOD's ordering (the same for both modes)
     c_factor[s] = median_time(repeats, [&] {
       cholmod_factorize(&A, L, &cc);
@@ -283,13 +290,13 @@ int main(int argc, char **argv)
   std::printf("{\"discs\": %d, \"unknowns\": %d, \"nnz_K\": %ld, \"nnz_L_eigen\": %ld, "
               "\"eigen\": {\"analyse\": %.6g, \"factor\": %.6g, \"solve\": %.6g, "
               "\"remove_beam\": %.6g, \"residual\": %.3g}, "
-              "\"nnz_L_cholmod\": %.0f, \"ordering\": %d, "
+              "\"nnz_L_cholmod\": %.0f, \"flops_cholmod\": %.4g, \"ordering\": %d, "
               "\"cholmod_%s\": {\"factor\": %.6g, \"solve\": %.6g, \"residual\": %.3g}, "
               "\"cholmod_%s\": {\"factor\": %.6g, \"solve\": %.6g, \"remove_beam\": %.6g, "
               "\"residual\": %.3g}}\n",
               natoms, n, (long) K.nonZeros(), (long) ldlt.matrixL().nestedExpression().nonZeros(),
-              e_analyse, e_factor, e_solve, e_rm, e_resid, c_lnz, cc.method[cc.selected].ordering,
-              mode[0], c_factor[0], c_solve[0], c_resid[0], mode[1], c_factor[1], c_solve[1], c_rm,
-              c_resid[1]);
+              e_analyse, e_factor, e_solve, e_rm, e_resid, c_lnz, c_flops,
+              cc.method[cc.selected].ordering, mode[0], c_factor[0], c_solve[0], c_resid[0],
+              mode[1], c_factor[1], c_solve[1], c_rm, c_resid[1]);
   return 0;
 }

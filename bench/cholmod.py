@@ -9,6 +9,11 @@ bench/out/cholmod/, not kept).
                                numeric factorisation, a solve and a removed beam (downdate and
                                solve), Eigen against CHOLMOD supernodal and simplicial, CHOLMOD
                                with Debian's reference BLAS and with OpenBLAS.
+  ./hfrac bench cholmod --orderings [--sizes 200x200]
+                               CHOLMOD's analysis forced to AMD, METIS and NESDIS in turn:
+                               nnz(L) and factorisation flops of each (the solves' and the
+                               factorisations' work), against Eigen's AMD; writes
+                               bench/results/cholmod_orderings.{md,json}.
 
 `./hfrac bench cholmod` installs libsuitesparse-dev (./hfrac, BENCH_DEBS). OpenBLAS is unpacked
 into bench/out/cholmod/openblas and put first on LD_LIBRARY_PATH for the OpenBLAS rows only:
@@ -59,10 +64,14 @@ def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--sizes", nargs="*", default=[f"{w}x{h}" for w, h in SIZES])
+    ap.add_argument("--orderings", action="store_true",
+                    help="fill and flops of CHOLMOD's AMD, METIS and NESDIS orderings instead")
     a = ap.parse_args()
     os.makedirs(OUT, exist_ok=True)
     os.makedirs(RESULTS, exist_ok=True)
     exe = build()
+    if a.orderings:
+        return orderings(exe, a)
     blas = {"reference": None, "openblas": openblas()}
     rows = []
     for size in a.sizes:
@@ -107,6 +116,36 @@ def main():
         f.write("# CHOLMOD against the relaxation's LDL^T (`./hfrac bench cholmod`)\n\n")
         f.write(f"Median of {a.repeats} repeats, one thread, one run.\n\n" + md + "\n")
     with open(os.path.join(RESULTS, "cholmod.json"), "w") as f:
+        json.dump(rows, f, indent=1)
+
+
+def orderings(exe, a):
+    names = {2: "AMD", 3: "METIS", 4: "NESDIS"}
+    rows, table = [], []
+    for size in a.sizes:
+        w, h = size.split("x")
+        data = os.path.join(OUT, f"p{size}.data")
+        if not os.path.exists(data):
+            packing_main(["--width", w, "--height", h, "--seed", "1", "--out", data])
+        for code, name in names.items():
+            env = dict(os.environ, OPENBLAS_NUM_THREADS="1", OMP_NUM_THREADS="1")
+            r = subprocess.run([exe, data, "1", str(code)], env=env, capture_output=True,
+                               text=True, check=True)
+            res = json.loads(r.stdout)
+            res["size"], res["ordering_name"] = size, name
+            rows.append(res)
+            table.append({"sample": size, "unknowns": res["unknowns"], "ordering": name,
+                          "nnz(L)": res["nnz_L_cholmod"],
+                          "nnz(L) / Eigen's AMD": res["nnz_L_cholmod"] / res["nnz_L_eigen"],
+                          "factorisation flops": res["flops_cholmod"]})
+            print(size, name, res["nnz_L_cholmod"], res["flops_cholmod"], flush=True)
+    md = markdown_table(table, list(table[0].keys()), 4)
+    print(md)
+    with open(os.path.join(RESULTS, "cholmod_orderings.md"), "w") as f:
+        f.write("# Fill-reducing orderings of the relaxation's matrix (`./hfrac bench cholmod "
+                "--orderings`)\n\nCHOLMOD's analysis with one ordering forced; Eigen's AMD "
+                "(what fix hfrac/relax uses) for the ratio.\n\n" + md + "\n")
+    with open(os.path.join(RESULTS, "cholmod_orderings.json"), "w") as f:
         json.dump(rows, f, indent=1)
 
 
