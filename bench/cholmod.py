@@ -60,6 +60,26 @@ def openblas():
     return libs[0]
 
 
+def packing(size):
+    """the packing of a size WxH (seed 1), made once"""
+    w, h = size.split("x")
+    data = os.path.join(OUT, f"p{size}.data")
+    if not os.path.exists(data):
+        packing_main(["--width", w, "--height", h, "--seed", "1", "--out", data])
+    return data
+
+
+def measure(exe, args, blas_path=None):
+    """one run of the program, one thread, with that BLAS first on the library path"""
+    env = dict(os.environ, OPENBLAS_NUM_THREADS="1", OMP_NUM_THREADS="1")
+    if blas_path:
+        env["LD_LIBRARY_PATH"] = blas_path + ":" + env.get("LD_LIBRARY_PATH", "")
+    r = subprocess.run([exe] + args, env=env, capture_output=True, text=True, check=True)
+    res = json.loads(r.stdout)
+    res["log"] = r.stderr.strip()
+    return res
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--repeats", type=int, default=5)
@@ -75,18 +95,10 @@ def main():
     blas = {"reference": None, "openblas": openblas()}
     rows = []
     for size in a.sizes:
-        w, h = size.split("x")
-        data = os.path.join(OUT, f"p{size}.data")
-        if not os.path.exists(data):
-            packing_main(["--width", w, "--height", h, "--seed", "1", "--out", data])
+        data = packing(size)
         for name, path in blas.items():
-            env = dict(os.environ, OPENBLAS_NUM_THREADS="1", OMP_NUM_THREADS="1")
-            if path:
-                env["LD_LIBRARY_PATH"] = path + ":" + env.get("LD_LIBRARY_PATH", "")
-            r = subprocess.run([exe, data, str(a.repeats)], env=env, capture_output=True,
-                               text=True, check=True)
-            res = json.loads(r.stdout)
-            res["blas"], res["size"], res["log"] = name, size, r.stderr.strip()
+            res = measure(exe, [data, str(a.repeats)], path)
+            res["blas"], res["size"] = name, size
             rows.append(res)
             e, cs, cl = res["eigen"], res["cholmod_supernodal"], res["cholmod_simplicial"]
             print(f"{size} {name}: factor eigen {e['factor']:.4f} s, cholmod supernodal "
@@ -123,15 +135,9 @@ def orderings(exe, a):
     names = {2: "AMD", 3: "METIS", 4: "NESDIS"}
     rows, table = [], []
     for size in a.sizes:
-        w, h = size.split("x")
-        data = os.path.join(OUT, f"p{size}.data")
-        if not os.path.exists(data):
-            packing_main(["--width", w, "--height", h, "--seed", "1", "--out", data])
+        data = packing(size)
         for code, name in names.items():
-            env = dict(os.environ, OPENBLAS_NUM_THREADS="1", OMP_NUM_THREADS="1")
-            r = subprocess.run([exe, data, "1", str(code)], env=env, capture_output=True,
-                               text=True, check=True)
-            res = json.loads(r.stdout)
+            res = measure(exe, [data, "1", str(code)])
             res["size"], res["ordering_name"] = size, name
             rows.append(res)
             table.append({"sample": size, "unknowns": res["unknowns"], "ordering": name,
