@@ -109,18 +109,19 @@ def test_well_at_ten_times_its_rate_needs_the_floor(tmp):
     # past what its beams carry and a relaxation stopped above its tolerance (3.4e-8 against
     # tol 1e-8); now the relaxations converge and the coupling cycles between the crack open and
     # shut (changes of 0.80 of the pressures after 100 solves and 6 cuts), as it did before with
-    # the relaxation's maxiter at 100 (doc: fix hfrac/flow, Coupling). Run with maxiter 100: at
-    # in.well's 30, since the linear responses are solved over their reach (doc: fix
-    # hfrac/relax, Linear response; the same values to rounding), the coupling's path reaches a
-    # relaxation of a disc held by one beam under 2 f_ref of fluid load that creeps from 2.7e-7
-    # to 3.2e-8 in 22 iterations (judged by the potential; the cause not measured) and stops
+    # the relaxation's maxiter at 100 (doc: fix hfrac/flow, Coupling). Once the linear
+    # responses were solved over their reach (doc: fix hfrac/relax, Linear response; the same
+    # values to rounding), the coupling's path reached a relaxation judged by the potential that
+    # crept from 2.7e-7 to 3.2e-8 in 22 iterations and stopped at in.well's maxiter 30: its full
+    # Newton steps (to 4e-12) were refused on the rounding of the potential, until the line
+    # search judged by the potential only above that rounding (doc: fix hfrac/relax)
     with pytest.raises(RuntimeError) as e:
-        verify.balance(str(tmp), seed=3, q=1.5e-3, steps=2, name="nofloor", cav="no", maxiter=100)
+        verify.balance(str(tmp), seed=3, q=1.5e-3, steps=2, name="nofloor", cav="no")
     assert re.search(r"(relaxation|coupling with the relaxation did not converge) at step 1",
                      str(e.value))
     assert "suction of" in str(e.value)
     # the error names the throat that swings: open at one solve, shut at the next, in most of
-    # the last sequence's solves (measured: 92 of 100, between 1e-4 and 0.149)
+    # the last sequence's solves (measured: 92 of 100, between 1e-4 and 0.149; 89 of 100 now)
     m = re.search(r"largest change of aperture was in (\d+) of the last (\d+) solves at the "
                   r"broken throat of atoms \d+ and \d+ near \(\S+, \S+\), its aperture "
                   r"between (\S+) and (\S+?)[ ,(]", str(e.value))

@@ -79,8 +79,8 @@ static constexpr double MU0 = 1e-4, MU_MAX = 1e4;
    Creeping steps). */
 static constexpr int NCREEP = 3;
 static constexpr double CREEP = 0.99;
-// energy line search: sufficient decrease, and the relative change of the energy below which
-// it is rounding (the sum of squares judges then)
+// energy line search: sufficient decrease, and the relative size of the potential's terms below
+// which a decrease is their rounding (the sum of squares judges then)
 static constexpr double ARMIJO = 1e-4, ENERGY_ROUND = 1e-12;
 static constexpr double TOL_MIN = 1e-12;    // smallest tol: 100 x the rounding of the forces
 
@@ -1140,8 +1140,8 @@ int FixHFRACRelax::line_search(const std::vector<double> &du, double &resid, int
   // with it as the merit, relaxations of in.well on packing seed 1 stalled at residual 3).
   // energy: the merit is the potential Pi = E (beams, contacts) - F_ext . x, with F_ext the
   // forces the other fixes add, constant during a relaxation (pressure, tractions); the step
-  // must lower it by an Armijo fraction of s F . du, where a rounding-sized change of E falls
-  // back to the sum of squares.
+  // must lower it by an Armijo fraction of s F . du, where a decrease below the rounding of
+  // the potential's terms falls back to the sum of squares.
   const double merit0 = norm2;
   double e0 = 0.0, fdu = 0.0, wext = 0.0;
   if (energy) {
@@ -1169,8 +1169,14 @@ int FixHFRACRelax::line_search(const std::vector<double> &du, double &resid, int
     if (energy) {
       double e1;
       MPI_Allreduce(&e_int, &e1, 1, MPI_DOUBLE, MPI_SUM, world);
-      if (std::fabs(e1 - e0) > ENERGY_ROUND * std::fabs(e0))
-        lower = (e1 - e0) - scale * wext <= -ARMIJO * scale * fdu;
+      // the potential judges the step only where the decrease it should bring, scale F . du,
+      // lies above the rounding of the potential's terms. Judged while the internal energy
+      // alone changed by more than its rounding, a step whose potential change was below it was
+      // taken or refused by that rounding: measured on in.well at 10 times its rate without the
+      // floor (unittest/test_flow.py), full Newton steps that took the residual from 3.2e-8 to
+      // 4e-12 were refused, and the relaxation crept by 0.4 % per iteration to its maxiter
+      const double noise = ENERGY_ROUND * (std::fabs(e0) + std::fabs(e1) + std::fabs(scale * wext));
+      if (scale * fdu > noise) lower = (e1 - e0) - scale * wext <= -ARMIJO * scale * fdu;
     }
     if (lower) {
       assemble = (r_new > 0.1 * resid || tries > 0) ? 1 : 0;
