@@ -19,7 +19,7 @@ from hfrac import fracture  # noqa: E402
 @pytest.fixture(scope="module")
 def breakdown(tmp_path_factory):
     out = str(tmp_path_factory.mktemp("hw"))
-    wall, par = horizontal.run(out, 1, steps=22)
+    wall, par = horizontal.run(out, 1, steps=32)    # the first breaks at step 28 (t = 14)
     return out, par
 
 
@@ -49,7 +49,56 @@ def test_the_perforations_hold_and_breakdown_is_at_them(breakdown):
     # 2.2e-3, examples/uniaxial) on top of the horizontal stress the perforations open against:
     # above sxx + 1e-3 (less than T for the concentration at a perforation's end), and below the
     # wall of a round hole in its worst orientation, 3 syy - sxx + T (Hubbert and Willis;
-    # measured on packing seed 1: 2.38e-3 against 0.85e-3 + 1e-3 and 6.4e-3)
+    # measured on packing seed 1: 2.64e-3 against 0.85e-3 + 1e-3 and 6.4e-3)
     st = fracture.read_steps(os.path.join(out, "steps.txt"))
     pb = fracture.pressures(st[st[:, 0] > 0])["breakdown"]
     assert par["sxx"] + 1e-3 < pb < 3 * par["syy"] - par["sxx"] + 2.2e-3
+
+
+class _Frame:
+    """A dump with the given pores (x, y) and broken throats (tag1, tag2, pore1, pore2)."""
+
+    def __init__(self, pores, throats):
+        self.pores = np.array([[x, y, 0.0, 1.0] for x, y in pores])
+        self.t = np.array([[a, b, n1, n2, 1, 0.1, 1.0] for a, b, n1, n2 in throats], dtype=float)
+
+    def broken(self):
+        return self.t
+
+
+def test_a_crack_that_drifts_past_the_midline_stays_its_perforations():
+    # The crack of the perforation at x = 35 opens onto the wellbore (node 99, past the pores)
+    # and climbs through pores 0-5 while it drifts to x = 28, past the midline to x = 25 (30);
+    # a short crack at x = 25 climbs through pores 10-11, then meets it at pore 5 (step 4); a
+    # microcrack at pore 20, met by nothing, stays off the cracks. By x alone, the upper part
+    # of the 35 crack was the 25 crack's.
+    P = horizontal.PERFS
+    hp = horizontal.HP
+    pores = [(35.0, hp + 1), (34.0, hp + 4), (32.0, hp + 8), (30.0, hp + 12), (29.0, hp + 16),
+             (28.0, hp + 20)] + [(0.0, 0.0)] * 4 + [(25.0, hp + 1), (26.0, hp + 5)] + \
+        [(0.0, 0.0)] * 8 + [(60.0, 40.0)]
+    # beams: (step, tag1, tag2, x, y) and their throat's pores
+    beams = [(1, 1, 2, 35.0, hp + 0.5, 99, 0), (2, 2, 3, 34.5, hp + 2, 0, 1),
+             (2, 3, 4, 33.0, hp + 6, 1, 2), (3, 4, 5, 31.0, hp + 10, 2, 3),
+             (3, 5, 6, 29.5, hp + 14, 3, 4), (3, 6, 7, 28.5, hp + 18, 4, 5),
+             (2, 10, 11, 25.0, hp + 0.5, 99, 10), (3, 11, 12, 25.5, hp + 3, 10, 11),
+             (4, 12, 13, 27.0, hp + 12, 11, 5), (2, 20, 21, 60.0, 40.0, 20, -1)]
+    br = np.array([[s, a, b, 1.0, x, y, 0.0, 0.0, k + 1] for k, (s, a, b, x, y, _, _)
+                   in enumerate(beams)])
+    frame = _Frame(pores, [(a, b, n1, n2) for _, a, b, _, _, n1, n2 in beams])
+    st = np.array([[0.5 * k, 1e-3 * k, 0, 0, 0, 0, 0, 0] for k in range(1, 6)])
+    out, off = horizontal.cracks(br, st, frame)
+    c = {d["x"]: d for d in out}
+    assert off == 1
+    assert c[35.0]["height"] == pytest.approx(18.0)
+    assert c[35.0]["drift"] == pytest.approx(28.5 - 35.0)
+    assert c[35.0]["started"] == 0.5
+    assert c[25.0]["height"] == pytest.approx(12.0)
+    assert c[25.0]["started"] == 1.0
+    # 2 above the tip: the 35 crack at step 2 (hp + 6), the 25 crack at step 3 (hp + 3)
+    assert c[35.0]["grew"] == [1.0, pytest.approx(2e-3)]
+    assert c[25.0]["grew"] == [1.5, pytest.approx(3e-3)]
+    # they meet at pore 5, at step 4 (t = 2)
+    assert c[25.0]["meets"] == [[35.0, 2.0, pytest.approx(hp + 20)]]
+    assert c[35.0]["meets"] == [[25.0, 2.0, pytest.approx(hp + 20)]]
+    assert all(c[x]["started"] is None for x in P if x not in (25.0, 35.0))

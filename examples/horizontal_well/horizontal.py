@@ -38,17 +38,21 @@ W, H = 100.0, 50.0
 X0, X1, RW, HP = 20.0, 80.0, 1.5, 5.5
 XA = 10.0
 PERFS = [25.0, 35.0, 45.0, 55.0, 65.0, 75.0]
-# the rate for K_m = 0.5 (per wing: each perforation's crack is one wing of a KGD, fed by a sixth
-# of the rate) with the M vertex of one such crack reaching 0.7 H at T_REACH
-K_M = 0.5
+# the rate for K_m = 1 (per wing: each perforation's crack is one wing of a KGD, fed by a sixth
+# of the rate) with the M vertex of one such crack reaching 0.7 H at T_REACH; at K_m 0.5 (the
+# default before) several cracks start together and the wellbore pressure rises to 4 times the
+# vertical stress, breaking up the rock along the axis (README.md)
+K_M = 1.0
 # the lattice's Poisson's ratio with the paper's beam constants (examples/uniaxial: 0.237 +- 0.002)
 NU_LATTICE = 0.237
+# a crack has grown once it stands this far above its perforation's tip (two bond lengths)
+GREW = 2.0
 T_REACH = 15.0 * math.sqrt(2.0)    # 21.2 (written before as a half-length of 1.4 H at t = 60)
 
 
-def inputs(K_m=K_M):
+def inputs(K_m=K_M, E0=ROCK["E0"]):
     E = vertical.E_LATTICE
-    stress = ROCK["E0"] / E
+    stress = E0 / E
     fstore = 1.0 / (ROCK["ct"] * stress)
     Kp = 4.0 * math.sqrt(2.0 / math.pi) * vertical.K_IC
     P = (Kp / K_m) ** 4 / E ** 3                 # mu' Q of one perforation's crack
@@ -58,9 +62,9 @@ def inputs(K_m=K_M):
     km = mu_p * LAMBDA / (12.0 * fstore)
     Q = len(PERFS) * Q1 / 2.0                     # the half model takes half of the stage's rate
     Lstar = math.sqrt(ROCK["k0"] / km)
-    s = Scales.for_lambda(LAMBDA, ROCK["k0"], ROCK["mu"], ROCK["E0"], Lstar, ROCK["ct"], E)
+    s = Scales.for_lambda(LAMBDA, ROCK["k0"], ROCK["mu"], E0, Lstar, ROCK["ct"], E)
     syy = S_V_PA / stress
-    phys = {"E0_Pa": ROCK["E0"], "ct_per_Pa": ROCK["ct"], "k0_m2": ROCK["k0"], "mu_Pa_s": ROCK["mu"],
+    phys = {"E0_Pa": E0, "ct_per_Pa": ROCK["ct"], "k0_m2": ROCK["k0"], "mu_Pa_s": ROCK["mu"],
             "length_unit_m": Lstar, "time_unit_s": s.t, "stress_unit_Pa": stress,
             "stage_rate_m2_per_s": s.rate_si(2 * Q * fstore), "vertical_stress_Pa": S_V_PA,
             "horizontal_stress_Pa": 0.5 * S_V_PA,
@@ -80,8 +84,11 @@ def wellbore_area():
     return (X1 - X0) * RW + len(PERFS) * 1.0 * (HP - RW)
 
 
-def run(out, seed, np_=1, steps=400, dt=0.5, progress=False, K_m=K_M, surround=0.0,
-        loose="wall", hold="hold"):
+def run(out, seed, np_=1, steps=400, dt=0.5, progress=False, K_m=K_M, surround=None,
+        loose="open", hold="free", E0=ROCK["E0"]):
+    """Runs in.horizontal in out; surround None: the rock around the sample
+    (surround_stiffness()), 0: the tractions alone."""
+    surround = surround_stiffness() if surround is None else surround
     os.makedirs(os.path.join(out, "frames"), exist_ok=True)
     data = os.path.join(out, "hwell.data")
     if not os.path.exists(data):
@@ -89,7 +96,7 @@ def run(out, seed, np_=1, steps=400, dt=0.5, progress=False, K_m=K_M, surround=0
         net = packing.pack(W, H, seed=seed, holes=holes)
         write_data(data, net)
         packing.write_triangles(data + ".triangles", net)
-    par = inputs(K_m)
+    par = inputs(K_m, E0)
     par["surround"] = surround
     par["loose"] = loose
     par["hold"] = hold
@@ -109,34 +116,86 @@ def run(out, seed, np_=1, steps=400, dt=0.5, progress=False, K_m=K_M, surround=0
     return hrun.run_input(out, INPUT, v, np_, watch), par
 
 
-def cracks(br, st):
-    """Per perforation: the broken beams nearest to it in x, the time its crack started, its
-    height above the perforation against time, its final height and lateral drift (the x of
-    its highest break less the perforation's: positive towards larger x), and whether it still
-    grew over the last quarter of the run."""
+def cracks(br, st, last):
+    """Per perforation, its crack as it grew: a broken beam joins the crack of an earlier one
+    whose throat shares a pore with its own (the fracture's connectivity on the flow lattice,
+    the wellbore's node left out), the nearest perforation's when its throat opens onto the
+    wellbore; one joined to neither waits until a crack reaches it. Per crack: the time it
+    started, its height above the perforation against time, its final height and lateral drift
+    (the x of its highest break less the perforation's: positive towards larger x), whether it
+    still grew over the last quarter of the run, when it first stood GREW above its perforation
+    (`grew`: the time and the wellbore pressure then), and the cracks it met (`meets`: the other
+    perforation, the time the two first shared a pore and that pore's height). Nearest in x, as before, mixed two
+    cracks where one drifted past the midline between their perforations."""
     t_of_step = dict(zip(range(1, len(st) + 1), st[:, 0]))
-    k_of = np.argmin(np.abs(br[:, 4][:, None] - np.array(PERFS)[None, :]), axis=1) if len(br) \
-        else np.zeros(0, dtype=int)
+    npores = len(last.pores)
+    pores_of = {}
+    for row in last.broken():
+        key = (int(min(row[0], row[1])), int(max(row[0], row[1])))
+        pores_of[key] = [int(n) for n in row[2:4] if n >= 0]
+    owner = np.full(len(br), -1)
+    joined = np.zeros(len(br), dtype=int)    # the step a beam joined its crack
+    at_pore = {}                             # pore -> the crack that reached it first
+    meets = [dict() for _ in PERFS]
+
+    def join(i, k, step):
+        owner[i], joined[i] = k, step
+        for n in pores(i):
+            if n >= npores:
+                continue
+            o = at_pore.setdefault(n, k)
+            if o != k:
+                meets[k].setdefault(o, (step, n))
+                meets[o].setdefault(k, (step, n))
+
+    def pores(i):
+        return pores_of.get((int(min(br[i, 1], br[i, 2])), int(max(br[i, 1], br[i, 2]))), [])
+
+    waiting = []
+    steps_ = sorted(set(br[:, 0].astype(int))) if len(br) else []
+    for step in steps_:
+        waiting += [i for i in np.flatnonzero(br[:, 0] == step)]
+        grew = True
+        while grew:    # a beam that joins may reach others that wait
+            grew = False
+            for i in list(waiting):
+                ns = pores(i)
+                ks = [at_pore[n] for n in ns if n < npores and n in at_pore]
+                if ks:
+                    k = ks[0]
+                elif any(n >= npores for n in ns):    # a wall of the wellbore: a perforation's
+                    k = int(np.argmin(np.abs(np.array(PERFS) - br[i, 4])))
+                else:
+                    continue
+                join(i, k, step)
+                waiting.remove(i)
+                grew = True
     out = []
     tq = st[int(0.75 * len(st)), 0] if len(st) else 0.0
     for k, x in enumerate(PERFS):
-        b = br[k_of == k]
-        b = b[b[:, 5] > HP - 1.0] if len(b) else b
-        if not len(b):
+        mine = np.flatnonzero(owner == k)
+        if not len(mine):
             out.append({"x": x, "started": None, "height": 0.0, "drift": 0.0, "growing": False,
-                        "history": []})
+                        "grew": None, "meets": [], "history": []})
             continue
         hist, top = [], 0.0
         for s_ in range(1, len(st) + 1):
-            here = b[b[:, 0] <= s_]
-            top = float(here[:, 5].max() - HP) if len(here) else 0.0
+            here = mine[joined[mine] <= s_]
+            top = float(br[here, 5].max() - HP) if len(here) else 0.0
             hist.append([float(t_of_step[s_]), max(top, 0.0)])
-        i = int(np.argmax(b[:, 5]))
+        i = mine[int(np.argmax(br[mine, 5]))]
         late = [h for t, h in hist if t >= tq]
-        out.append({"x": x, "started": float(t_of_step.get(int(b[:, 0].min()), 0.0)),
-                    "height": max(top, 0.0), "drift": float(b[i, 4] - x),
-                    "growing": bool(late and late[-1] > late[0] + 0.5), "history": hist})
-    return out
+        up = [q for q, (t, h_) in enumerate(hist) if h_ > GREW]
+        out.append({"x": x, "started": float(t_of_step.get(int(joined[mine].min()), 0.0)),
+                    "height": max(top, 0.0), "drift": float(br[i, 4] - x),
+                    "growing": bool(late and late[-1] > late[0] + 0.5),
+                    "grew": [hist[up[0]][0], float(st[up[0], 1])] if up else None,
+                    "meets": [[PERFS[o], float(t_of_step.get(s_, 0.0)),
+                               float(last.pores[n, 1])]
+                              for o, (s_, n) in sorted(meets[k].items(), key=lambda e: e[1])],
+                    "history": hist})
+    out_of = int(np.sum(owner < 0))
+    return out, out_of
 
 
 def analyse(out, seed, wall, par, stopped=None):
@@ -153,7 +212,7 @@ def analyse(out, seed, wall, par, stopped=None):
     res["pressures"] = fracture.pressures(st)
     eff = fracture.efficiency(st, store=wellbore_area(), p0=par["sxx"])    # it starts at sxx
     res["efficiency"] = eff["efficiency"][-1]
-    res["cracks"] = cracks(br, st)
+    res["cracks"], res["beams_off_the_cracks"] = cracks(br, st, last)
     res["order"] = [c["x"] for c in sorted((c for c in res["cracks"] if c["started"] is not None),
                                            key=lambda c: c["started"])]
     res["wellbore_pressure"] = {"time": st[:, 0].tolist(), "p": st[:, 1].tolist(),
@@ -232,13 +291,16 @@ def main(argv=None):
     ap.add_argument("--steps", type=int, default=400)
     ap.add_argument("--np", type=int, default=1)
     ap.add_argument("--Km", type=float, default=K_M, help=f"K_m of each crack (default {K_M})")
-    ap.add_argument("--surround", default="0",
-                    help="fix hfrac/confine surround: a stiffness, or 'auto' for 2G/R (default 0: "
-                         "the tractions alone)")
-    ap.add_argument("--loose", default="wall", choices=["wall", "open"],
-                    help="fix hfrac/flow loose (default wall)")
-    ap.add_argument("--hold", default="hold",
-                    help='loose pieces: hold (default), free (held, without contacts) or '
+    ap.add_argument("--E0", type=float, default=ROCK["E0"] / 1e9,
+                    help="the rock's Young's modulus in GPa (default %(default)g): it sets the "
+                         "stresses of the paper's 80 MPa in the lattice's unit")
+    ap.add_argument("--surround", default="auto",
+                    help="fix hfrac/confine surround: a stiffness, or 'auto' for 2G/R, the rock "
+                         "around the sample (default; 0: the tractions alone)")
+    ap.add_argument("--loose", default="open", choices=["wall", "open"],
+                    help="fix hfrac/flow loose (default open: their throats stay open)")
+    ap.add_argument("--hold", default="free",
+                    help='loose pieces: free (default: held, without contacts), hold or '
                          '"tether K" (fix hfrac/relax loose)')
     ap.add_argument("--movie", action="store_true")
     ap.add_argument("--progress", action="store_true")
@@ -252,12 +314,12 @@ def main(argv=None):
         t0 = time.perf_counter()
         try:
             wall, par = run(out, seed, a.np, a.steps, progress=a.progress, K_m=a.Km,
-                            surround=surround, loose=a.loose, hold=a.hold)
+                            surround=surround, loose=a.loose, hold=a.hold, E0=a.E0 * 1e9)
         except RuntimeError as e:
             # measured up to where it stopped, with the message in result.json
             stopped = hrun.error_line(str(e))
             wall = time.perf_counter() - t0
-            par = dict(inputs(a.Km), surround=surround, loose=a.loose, hold=a.hold)
+            par = dict(inputs(a.Km, a.E0 * 1e9), surround=surround, loose=a.loose, hold=a.hold)
             print(f"  stopped: {stopped}", flush=True)
             if not (os.path.exists(os.path.join(out, "steps.txt")) and
                     fracture.frames(os.path.join(out, "frames", "pores"))):
@@ -269,7 +331,10 @@ def main(argv=None):
         for c in res["cracks"]:
             print(f"  perforation x = {c['x']:4.0f}: started at t = {c['started']}, height "
                   f"{c['height']:.1f}, drift {c['drift']:+.1f}, "
-                  f"{'still growing' if c['growing'] else 'stopped'}", flush=True)
+                  f"{'still growing' if c['growing'] else 'stopped'}"
+                  + "".join(f", meets x = {m[0]:g} at t = {m[1]:g}, y = {m[2]:.1f}"
+                            for m in c["meets"]),
+                  flush=True)
 
 
 if __name__ == "__main__":
