@@ -236,7 +236,10 @@ def pictures(out, res, movie=False):
     xy, r, bonds = fracture.read_data(os.path.join(out, "hwell.data"))
     prefix = os.path.join(out, "frames", "pores")
     steps = fracture.frames(prefix)
-    picks = sorted({steps[int(round(f * (len(steps) - 1)))] for f in (0.25, 0.5, 0.75, 1.0)})
+    # the stages from the first dump with a broken throat (before it a frame has nothing to
+    # colour: at K_m 2 the first crack starts at t = 28 of 61)
+    cracked = [s for s in steps if len(fracture.Frame(prefix, s).broken())] or steps
+    picks = sorted({cracked[int(round(f * (len(cracked) - 1)))] for f in (0.25, 0.5, 0.75, 1.0)})
     fig, axs = plt.subplots(len(picks), 1, figsize=(9, 2.6 * len(picks)))
     axs = np.atleast_1d(axs)
     for ax, s in zip(axs, picks):
