@@ -85,7 +85,7 @@ def wellbore_area():
 
 
 def run(out, seed, np_=1, steps=400, dt=0.5, progress=False, K_m=K_M, surround=None,
-        loose="open", hold="free", E0=ROCK["E0"]):
+        loose="open", hold="free", E0=ROCK["E0"], matrix="no"):
     """Runs in.horizontal in out; surround None: the rock around the sample
     (surround_stiffness()), 0: the tractions alone."""
     surround = surround_stiffness() if surround is None else surround
@@ -100,12 +100,13 @@ def run(out, seed, np_=1, steps=400, dt=0.5, progress=False, K_m=K_M, surround=N
     par["surround"] = surround
     par["loose"] = loose
     par["hold"] = hold
+    par["matrix"] = matrix
     v = {"data": "hwell.data", "width": W, "height": H, "x0": X0, "x1": X1, "hp": HP, "xa": XA,
          "q": par["q"], "wstore": wellbore_area(), "lam": par["lam"], "km": par["km"],
          "aperture": vertical.APERTURE, "fstore": par["fstore"], "sxx": par["sxx"],
          "syy": par["syy"], "pw0": par["sxx"], "dt": dt, "steps": steps, "ystop": 0.7 * H,
          "seed": seed, "dump": 10, "surround": surround, "loose": loose,
-         "hold": hold}
+         "hold": hold, "matrix": matrix}
     v.update({f"p{k + 1}": x for k, x in enumerate(PERFS)})
     for f in ("breaks.txt", "steps.txt"):
         if os.path.exists(os.path.join(out, f)):
@@ -305,6 +306,8 @@ def main(argv=None):
     ap.add_argument("--hold", default="free",
                     help='loose pieces: free (default: held, without contacts), hold or '
                          '"tether K" (fix hfrac/relax loose)')
+    ap.add_argument("--matrix", default="no", choices=["yes", "no"],
+                    help="fix hfrac/flow matrix: flow through the intact rock (default no)")
     ap.add_argument("--movie", action="store_true")
     ap.add_argument("--progress", action="store_true")
     ap.add_argument("--out", default=os.path.join(os.getcwd(), "horizontal_well"))
@@ -317,12 +320,14 @@ def main(argv=None):
         t0 = time.perf_counter()
         try:
             wall, par = run(out, seed, a.np, a.steps, progress=a.progress, K_m=a.Km,
-                            surround=surround, loose=a.loose, hold=a.hold, E0=a.E0 * 1e9)
+                            surround=surround, loose=a.loose, hold=a.hold, E0=a.E0 * 1e9,
+                            matrix=a.matrix)
         except RuntimeError as e:
             # measured up to where it stopped, with the message in result.json
             stopped = hrun.error_line(str(e))
             wall = time.perf_counter() - t0
-            par = dict(inputs(a.Km, a.E0 * 1e9), surround=surround, loose=a.loose, hold=a.hold)
+            par = dict(inputs(a.Km, a.E0 * 1e9), surround=surround, loose=a.loose, hold=a.hold,
+                       matrix=a.matrix)
             print(f"  stopped: {stopped}", flush=True)
             if not (os.path.exists(os.path.join(out, "steps.txt")) and
                     fracture.frames(os.path.join(out, "frames", "pores"))):
