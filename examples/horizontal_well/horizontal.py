@@ -126,8 +126,9 @@ def cracks(br, st, last):
     (the x of its highest break less the perforation's: positive towards larger x), whether it
     still grew over the last quarter of the run, when it first stood GREW above its perforation
     (`grew`: the time and the wellbore pressure then), and the cracks it met (`meets`: the other
-    perforation, the time the two first shared a pore and that pore's height). Nearest in x, as before, mixed two
-    cracks where one drifted past the midline between their perforations."""
+    perforation, the time the two first shared a pore and that pore's height). Returns them and
+    the count of beams on no crack. (Nearest in x, as before, mixed two cracks where one
+    drifted past the midline between their perforations.)"""
     t_of_step = dict(zip(range(1, len(st) + 1), st[:, 0]))
     npores = len(last.pores)
     pores_of = {}
