@@ -19,7 +19,9 @@ from hfrac import fracture  # noqa: E402
 @pytest.fixture(scope="module")
 def breakdown(tmp_path_factory):
     out = str(tmp_path_factory.mktemp("hw"))
-    wall, par = horizontal.run(out, 1, steps=32)    # the first breaks at step 28 (t = 14)
+    # the first beams break at step 28 (t = 14), the first crack stands 2 above its perforation
+    # at step 35 and the second at step 39 (examples/horizontal_well, seed 1)
+    wall, par = horizontal.run(out, 1, steps=44)
     return out, par
 
 
@@ -53,6 +55,24 @@ def test_the_perforations_hold_and_breakdown_is_at_them(breakdown):
     st = fracture.read_steps(os.path.join(out, "steps.txt"))
     pb = fracture.pressures(st[st[:, 0] > 0])["breakdown"]
     assert par["sxx"] + 1e-3 < pb < 3 * par["syy"] - par["sxx"] + 2.2e-3
+
+
+def test_one_crack_first_and_a_second_once_the_pressure_has_built_up(breakdown):
+    # Fig. 9a-b: one crack grows alone from a perforation while the wellbore pressure rises;
+    # a second starts later, at a higher pressure, the first having grown on meanwhile
+    out, par = breakdown
+    res = horizontal.analyse(out, 1, 0.0, par)
+    grown = sorted((c for c in res["cracks"] if c["grew"]), key=lambda c: c["grew"][0])
+    assert len(grown) >= 2
+    first, second = grown[0], grown[1]
+    assert second["grew"][0] > first["grew"][0]
+    assert second["grew"][1] > first["grew"][1]
+    h = dict((t, h) for t, h in first["history"])
+    assert h[second["grew"][0]] > h[first["grew"][0]]
+    # the pressure builds up: the wellbore's storage takes most of the rate (the viscous fluid
+    # fills the cracks slowly), so the pressure at the second crack's start exceeds the
+    # breakdown pressure by more than the rounding of the coupling
+    assert second["grew"][1] > res["pressures"]["breakdown"] * (1.0 + 1e-3)
 
 
 class _Frame:
