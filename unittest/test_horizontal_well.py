@@ -122,3 +122,18 @@ def test_a_crack_that_drifts_past_the_midline_stays_its_perforations():
     assert c[25.0]["meets"] == [[35.0, 2.0, pytest.approx(hp + 20)]]
     assert c[35.0]["meets"] == [[25.0, 2.0, pytest.approx(hp + 20)]]
     assert all(c[x]["started"] is None for x in P if x not in (25.0, 35.0))
+
+
+@pytest.mark.parametrize("argv, says", [
+    (["--Km", "0"], "--Km must be a positive number"),
+    (["--E0", "-30"], "--E0 must be a positive number"),
+    (["--E0", "nan"], "--E0 must be a positive number"),
+    (["--surround", "stiff"], "--surround must be a stiffness or auto"),
+    (["--surround", "-0.01"], "--surround must be a stiffness >= 0 or auto"),
+])
+def test_bad_scene_options_stop_with_one_line(argv, says, tmp_path, capsys):
+    with pytest.raises(SystemExit):
+        horizontal.main(argv + ["--out", str(tmp_path)])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert says in err[-1]
+    assert not list(tmp_path.iterdir())    # nothing run

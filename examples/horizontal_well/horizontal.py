@@ -313,7 +313,15 @@ def main(argv=None):
     ap.add_argument("--progress", action="store_true")
     ap.add_argument("--out", default=os.path.join(os.getcwd(), "horizontal_well"))
     a = ap.parse_args(argv)
-    surround = surround_stiffness() if a.surround == "auto" else float(a.surround)
+    for name in ("Km", "E0"):
+        if not (math.isfinite(getattr(a, name)) and getattr(a, name) > 0.0):
+            ap.error(f"--{name} must be a positive number, not {getattr(a, name)}")
+    try:
+        surround = surround_stiffness() if a.surround == "auto" else float(a.surround)
+    except ValueError:
+        ap.error(f"--surround must be a stiffness or auto, not {a.surround}")
+    if not (math.isfinite(surround) and surround >= 0.0):
+        ap.error(f"--surround must be a stiffness >= 0 or auto, not {a.surround}")
     for seed in a.seeds:
         out = os.path.join(os.path.abspath(a.out), f"s{seed}")
         print(f"packing seed {seed}, {W:g} x {H:g} (upper half): {out}", flush=True)
