@@ -88,7 +88,8 @@ class _Frame:
 
 def test_a_crack_that_drifts_past_the_midline_stays_its_perforations():
     # The crack of the perforation at x = 35 opens onto the wellbore (node 99, past the pores)
-    # and climbs through pores 0-5 while it drifts to x = 28, past the midline to x = 25 (30);
+    # and climbs through pores 0-5 while it drifts to x = 28, past the midline (x = 30) between
+    # it and the perforation at x = 25;
     # a short crack at x = 25 climbs through pores 10-11, then meets it at pore 5 (step 4); a
     # microcrack at pore 20, met by nothing, stays off the cracks. By x alone, the upper part
     # of the 35 crack was the 25 crack's.
