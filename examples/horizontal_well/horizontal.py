@@ -156,7 +156,7 @@ def cracks(br, st, last):
     waiting = []
     steps_ = sorted(set(br[:, 0].astype(int))) if len(br) else []
     for step in steps_:
-        waiting += [i for i in np.flatnonzero(br[:, 0] == step)]
+        waiting += list(np.flatnonzero(br[:, 0] == step))
         grew = True
         while grew:    # a beam that joins may reach others that wait
             grew = False
@@ -196,8 +196,7 @@ def cracks(br, st, last):
                                float(last.pores[n, 1])]
                               for o, (s_, n) in sorted(meets[k].items(), key=lambda e: e[1])],
                     "history": hist})
-    out_of = int(np.sum(owner < 0))
-    return out, out_of
+    return out, int(np.sum(owner < 0))
 
 
 def analyse(out, seed, wall, par, stopped=None):
