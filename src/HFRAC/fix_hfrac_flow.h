@@ -84,6 +84,7 @@ class FixHFRACFlow : public Fix, public HFRAC_NS::RelaxListener {
     tagint ti, tj;            // the bond it crosses
     double width, len, tm;    // bond length, node distance, matrix conductance
     double dual;              // unfloored node distance: the dual (Voronoi) edge's length
+    double mx, my;            // the bond's midpoint (the lattice's geometry)
   };
   std::vector<Throat> throats;
   std::vector<int> node_throat_ptr, node_throat;    // throats of each node
@@ -191,6 +192,7 @@ class FixHFRACFlow : public Fix, public HFRAC_NS::RelaxListener {
   std::vector<double> cache_p, cache_bnd, cache_val;
   std::vector<char> cache_have;
 
+  void fracture_reach(double *out) const;
   void build_lattice();
   void check_pores_against_bonds();
   void make_throats();
