@@ -598,7 +598,8 @@ def test_fracture_reach_counts_only_the_fed_crack(tmp, lmps, feed):
     # two cracks between rows of a triangular lattice: one fed (from a source at its middle, or
     # from a rate boundary on the left edge that it reaches), one joined to nothing. f_flow[16-21]
     # count the fed crack's broken throats, the bounding box of their bonds' midpoints and their
-    # largest distance from the injection point; the other crack must not enter them
+    # largest distance from the injection point; f_flow[22-26] count the other crack's and give
+    # its bounding box
     nx, ny = 20, 10
     h = math.sqrt(3) / 2
     fed = (4, 2.0, 8.0) if feed == "source" else (4, -1.0, 6.0)
@@ -608,7 +609,8 @@ def test_fracture_reach_counts_only_the_fed_crack(tmp, lmps, feed):
     mid = np.array([0.5 * (net.xy[i] + net.xy[j]) for i, j in full if (i, j) not in kept])
     assert len(mid) == ncut
     ours = mid[np.abs(mid[:, 1] - 4.5 * h) < 0.1]
-    assert 0 < len(ours) < ncut
+    other = mid[np.abs(mid[:, 1] - 7.5 * h) < 0.1]
+    assert len(ours) > 0 and len(other) > 0 and len(ours) + len(other) == ncut
     if feed == "source":
         x0, y0 = 5.0, 4.5 * h
         flow = f"source {x0} {y0} 0.1"
@@ -619,7 +621,7 @@ def test_fracture_reach_counts_only_the_fed_crack(tmp, lmps, feed):
                         "region left block INF 0.4 INF INF INF INF\n"
                         f"fix flow all hfrac/flow {flow} pores {data}.triangles dump 1 {tmp}/t\n"
                         "run 1\n")
-    got = [lmp.extract_fix("flow", 0, 1, k) for k in range(15, 21)]
+    got = [lmp.extract_fix("flow", 0, 1, k) for k in range(15, 26)]
     if feed == "rate":
         # the injection point: the mean midpoint of the well's wall throats (to the node after
         # the pores), from the dump
@@ -630,5 +632,6 @@ def test_fracture_reach_counts_only_the_fed_crack(tmp, lmps, feed):
         x0, y0 = np.mean([0.5 * (net.xy[int(a) - 1] + net.xy[int(b) - 1]) for a, b in wall[:, :2]],
                          axis=0)
     far = np.hypot(ours[:, 0] - x0, ours[:, 1] - y0).max()
-    want = [len(ours), ours[:, 0].min(), ours[:, 0].max(), 4.5 * h, 4.5 * h, far]
+    want = [len(ours), ours[:, 0].min(), ours[:, 0].max(), 4.5 * h, 4.5 * h, far,
+            len(other), other[:, 0].min(), other[:, 0].max(), 7.5 * h, 7.5 * h]
     assert got == pytest.approx(want, rel=1e-9, abs=1e-9)

@@ -138,3 +138,19 @@ def test_bad_scene_options_stop_with_one_line(argv, says, tmp_path, capsys):
     err = capsys.readouterr().err.strip().splitlines()
     assert says in err[-1]
     assert not list(tmp_path.iterdir())    # nothing run
+
+
+def test_the_inputs_defaults_are_the_drivers():
+    # in.horizontal run by hand (lmp -in) is horizontal.py's default scene: its index defaults
+    # are the values horizontal.run passes, to the 6 digits they are written with
+    text = open(os.path.join(TOP, "examples", "horizontal_well", "in.horizontal")).read()
+    given = dict(line.split()[1:4:2] for line in text.splitlines()
+                 if line.startswith("variable ") and line.split()[2] == "index")
+    par = horizontal.inputs()
+    want = {"q": par["q"], "km": par["km"], "fstore": par["fstore"], "sxx": par["sxx"],
+            "syy": par["syy"], "pw0": par["sxx"], "lam": par["lam"],
+            "surround": horizontal.surround_stiffness(), "wstore": horizontal.wellbore_area(),
+            "ystop": horizontal.YSTOP}
+    for name, value in want.items():
+        assert float(given[name]) == pytest.approx(value, rel=1e-5), name
+    assert given["pot"] == horizontal.POT and given["hold"] == "free" and given["loose"] == "open"

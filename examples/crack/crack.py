@@ -43,6 +43,11 @@ UNBREAKABLE = "kn 1.0 0.1 ratio 0.2 epsc 0.5 0 phic 0.5 0 Phi 0.0 seed {seed}"
 K_IC_GUIDED = 4.5e-3
 K_IC_UNIFORM = 4.4e-3    # the same with --uniform
 K_IC_TENSION = 6.4e-3    # the same with --tension (12 cracks: 6.4e-3 +- 0.8e-3)
+# per parameter set of potentials/: the lattice's E' and nu (examples/uniaxial) and K_Ic (the
+# guided path for huang2013; any beam, a = 6-12, 9 cracks, for huang2013_calibrated, whose K_Ic
+# falls by 19 % from a = 6 to 12: README.md), for the scenes that set their rates from them
+LATTICES = {"huang2013": {"E": E_LATTICE, "nu": NU_LATTICE, "K_Ic": K_IC_GUIDED},
+            "huang2013_calibrated": {"E": 1.6, "nu": 0.25, "K_Ic": 7.95e-3}}
 HUANG2013 = "kn 1.0 0.1 ratio 0.2 epsc 0.003 0.0003 phic 0.005 0.0005 Phi 0.0 seed {seed}"
 # a path of beams with the mean thresholds and no spread (the lattice's geometry alone varies)
 UNIFORM_PATH = "kn 1.0 0.1 ratio 0.2 epsc 0.003 0 phic 0.005 0 Phi 0.0 seed {seed}"

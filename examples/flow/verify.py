@@ -162,8 +162,8 @@ region left block INF 0.4 INF INF INF INF
 region right block {xmax - 0.4} INF INF INF INF INF
 fix flow all hfrac/flow lambda 1e-12 kmatrix 1e-12 porosity 0.1 aperture {b} tol {tol} &
     boundary left pressure 1.0 boundary right pressure 0.0 pores {data}.triangles
-variable qin equal f_flow[23]
-variable qout equal -f_flow[25]
+variable qin equal f_flow[28]
+variable qout equal -f_flow[30]
 fix out all print 1 "${{qin}} ${{qout}}" file flow.txt screen no
 run 1
 """

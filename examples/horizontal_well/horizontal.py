@@ -43,18 +43,22 @@ PERFS = [25.0, 35.0, 45.0, 55.0, 65.0, 75.0]
 # default before) several cracks start together and the wellbore pressure rises to 4 times the
 # vertical stress, breaking up the rock along the axis (README.md)
 K_M = 1.0
-# the lattice's Poisson's ratio with the paper's beam constants (examples/uniaxial: 0.237 +- 0.002)
-NU_LATTICE = 0.237
+# the beams (potentials/POT.hfrac) and their lattice's E', nu and K_Ic (examples/crack)
+POT = "huang2013"
+LATTICES = vertical.crack.LATTICES
 # a crack has grown once it stands this far above its perforation's tip (two bond lengths)
 GREW = 2.0
+# the run stops once the cracks the wellbore feeds, or a beam off them, reach this far above the
+# axis (in.horizontal's two stop rules)
+YSTOP = 0.7 * H
 T_REACH = 15.0 * math.sqrt(2.0)    # 21.2 (written before as a half-length of 1.4 H at t = 60)
 
 
-def inputs(K_m=K_M, E0=ROCK["E0"]):
-    E = vertical.E_LATTICE
+def inputs(K_m=K_M, E0=ROCK["E0"], pot=POT):
+    E, K_Ic = LATTICES[pot]["E"], LATTICES[pot]["K_Ic"]
     stress = E0 / E
     fstore = 1.0 / (ROCK["ct"] * stress)
-    Kp = 4.0 * math.sqrt(2.0 / math.pi) * vertical.K_IC
+    Kp = 4.0 * math.sqrt(2.0 / math.pi) * K_Ic
     P = (Kp / K_m) ** 4 / E ** 3                 # mu' Q of one perforation's crack
     L = 0.7 * H                                   # a KGD's half-length: the crack above the axis
     Q1 = vertical.crack.m_vertex_rate(L, T_REACH, E, P)
@@ -68,15 +72,15 @@ def inputs(K_m=K_M, E0=ROCK["E0"]):
             "length_unit_m": Lstar, "time_unit_s": s.t, "stress_unit_Pa": stress,
             "stage_rate_m2_per_s": s.rate_si(2 * Q * fstore), "vertical_stress_Pa": S_V_PA,
             "horizontal_stress_Pa": 0.5 * S_V_PA,
-            "K_Ic_Pa_sqrt_m": vertical.K_IC * stress * math.sqrt(Lstar)}
+            "K_Ic_Pa_sqrt_m": K_Ic * stress * math.sqrt(Lstar)}
     return {"q": Q * fstore, "lam": LAMBDA, "km": km, "fstore": fstore, "mu_prime": mu_p,
-            "K_m_per_crack": K_m, "syy": syy, "sxx": 0.5 * syy, "physical": phys}
+            "K_m_per_crack": K_m, "syy": syy, "sxx": 0.5 * syy, "pot": pot, "physical": phys}
 
 
-def surround_stiffness():
+def surround_stiffness(pot=POT):
     """fix hfrac/confine surround for this sample: 2 G / R, the Lame stiffness of an infinite
     plane of the lattice's shear modulus G around a hole of the sample's area (radius R)."""
-    G = vertical.E_LATTICE / (2.0 * (1.0 + NU_LATTICE))
+    G = LATTICES[pot]["E"] / (2.0 * (1.0 + LATTICES[pot]["nu"]))
     return 2.0 * G / math.sqrt(W * H / math.pi)
 
 
@@ -85,10 +89,10 @@ def wellbore_area():
 
 
 def run(out, seed, np_=1, steps=400, dt=0.5, progress=False, K_m=K_M, surround=None,
-        loose="open", hold="free", E0=ROCK["E0"], matrix="no"):
+        loose="open", hold="free", E0=ROCK["E0"], matrix="no", pot=POT):
     """Runs in.horizontal in out; surround None: the rock around the sample
     (surround_stiffness()), 0: the tractions alone."""
-    surround = surround_stiffness() if surround is None else surround
+    surround = surround_stiffness(pot) if surround is None else surround
     os.makedirs(os.path.join(out, "frames"), exist_ok=True)
     data = os.path.join(out, "hwell.data")
     if not os.path.exists(data):
@@ -96,7 +100,7 @@ def run(out, seed, np_=1, steps=400, dt=0.5, progress=False, K_m=K_M, surround=N
         net = packing.pack(W, H, seed=seed, holes=holes)
         write_data(data, net)
         packing.write_triangles(data + ".triangles", net)
-    par = inputs(K_m, E0)
+    par = inputs(K_m, E0, pot)
     par["surround"] = surround
     par["loose"] = loose
     par["hold"] = hold
@@ -104,16 +108,16 @@ def run(out, seed, np_=1, steps=400, dt=0.5, progress=False, K_m=K_M, surround=N
     v = {"data": "hwell.data", "width": W, "height": H, "x0": X0, "x1": X1, "hp": HP, "xa": XA,
          "q": par["q"], "wstore": wellbore_area(), "lam": par["lam"], "km": par["km"],
          "aperture": vertical.APERTURE, "fstore": par["fstore"], "sxx": par["sxx"],
-         "syy": par["syy"], "pw0": par["sxx"], "dt": dt, "steps": steps, "ystop": 0.7 * H,
+         "syy": par["syy"], "pw0": par["sxx"], "dt": dt, "steps": steps, "ystop": YSTOP,
          "seed": seed, "dump": 10, "surround": surround, "loose": loose,
-         "hold": hold, "matrix": matrix}
+         "hold": hold, "matrix": matrix, "pot": pot}
     v.update({f"p{k + 1}": x for k, x in enumerate(PERFS)})
     for f in ("breaks.txt", "steps.txt"):
         if os.path.exists(os.path.join(out, f)):
             os.remove(os.path.join(out, f))
     seen = [0, time.perf_counter()]
-    watch = (lambda: vertical.progress_lines(os.path.join(out, "steps.txt"), seen, 0.7 * H,
-                                             "highest break")) if progress else None
+    watch = (lambda: vertical.progress_lines(os.path.join(out, "steps.txt"), seen, YSTOP,
+                                             "top of the fed cracks")) if progress else None
     return hrun.run_input(out, INPUT, v, np_, watch), par
 
 
@@ -205,8 +209,11 @@ def analyse(out, seed, wall, par, stopped=None):
     st = st[st[:, 0] > 0]
     prefix = os.path.join(out, "frames", "pores")
     last = fracture.Frame(prefix, fracture.frames(prefix)[-1])
+    # which rule ended the run (steps.txt: the fed cracks' top, then the other beams')
+    ended = ("error" if stopped else "stop height" if st[-1, 7] > YSTOP else
+             "off the cracks" if st[-1, 8] > YSTOP else "steps")
     res = {"seed": seed, "wall_s": wall, "inputs": par, "steps": int(len(st)), "stopped": stopped,
-           "time": float(st[-1, 0]), "broken": int(len(br))}
+           "ended": ended, "time": float(st[-1, 0]), "broken": int(len(br))}
     res.update(hrun.log_times(os.path.join(out, "log.lammps")))
     res["s_per_broken_beam"] = wall / max(len(br), 1)
     res["pattern"] = fracture.pattern(last, br, (0.5 * (X0 + X1), 0.0))
@@ -289,6 +296,11 @@ def pictures(out, res, movie=False):
     fracture.export(out, pngs, fracture.Frame(prefix, steps[-1]), xy, r, bonds, movie)
 
 
+ENDS = {"error": "an error", "stop height": "the fed cracks at the stop height",
+        "off the cracks": "a beam off the fed cracks broke above the stop height",
+        "steps": "the step limit"}
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--seeds", nargs="+", type=int, default=[1])
@@ -306,6 +318,9 @@ def main(argv=None):
     ap.add_argument("--hold", default="free",
                     help='loose pieces: free (default: held, without contacts), hold or '
                          '"tether K" (fix hfrac/relax loose)')
+    ap.add_argument("--pot", default=POT, choices=sorted(LATTICES),
+                    help="the beams, potentials/POT.hfrac (default %(default)s); the rate, K_m "
+                         "and the stresses in the lattice's unit follow its E' and K_Ic")
     ap.add_argument("--matrix", default="no", choices=["yes", "no"],
                     help="fix hfrac/flow matrix: flow through the intact rock (default no)")
     ap.add_argument("--movie", action="store_true")
@@ -316,7 +331,7 @@ def main(argv=None):
         if not (math.isfinite(getattr(a, name)) and getattr(a, name) > 0.0):
             ap.error(f"--{name} must be a positive number, not {getattr(a, name)}")
     try:
-        surround = surround_stiffness() if a.surround == "auto" else float(a.surround)
+        surround = surround_stiffness(a.pot) if a.surround == "auto" else float(a.surround)
     except ValueError:
         ap.error(f"--surround must be a stiffness or auto, not {a.surround}")
     if not (math.isfinite(surround) and surround >= 0.0):
@@ -329,12 +344,12 @@ def main(argv=None):
         try:
             wall, par = run(out, seed, a.np, a.steps, progress=a.progress, K_m=a.Km,
                             surround=surround, loose=a.loose, hold=a.hold, E0=a.E0 * 1e9,
-                            matrix=a.matrix)
+                            matrix=a.matrix, pot=a.pot)
         except RuntimeError as e:
             # measured up to where it stopped, with the message in result.json
             stopped = hrun.error_line(str(e))
             wall = time.perf_counter() - t0
-            par = dict(inputs(a.Km, a.E0 * 1e9), surround=surround, loose=a.loose, hold=a.hold,
+            par = dict(inputs(a.Km, a.E0 * 1e9, a.pot), surround=surround, loose=a.loose, hold=a.hold,
                        matrix=a.matrix)
             print(f"  stopped: {stopped}", flush=True)
             if not (os.path.exists(os.path.join(out, "steps.txt")) and
@@ -342,8 +357,9 @@ def main(argv=None):
                 continue    # stopped before its first step or frame: nothing to measure
         res = analyse(out, seed, wall, par, stopped)
         pictures(out, res, a.movie)
-        print(f"  {res['broken']} broken beams in {wall:.0f} s; cracks started in the order of "
-              f"x = {res['order']}", flush=True)
+        print(f"  {res['broken']} broken beams in {wall:.0f} s, ended at t = {res['time']:g} ("
+              f"{ENDS[res['ended']]}); cracks started in the order of x = {res['order']}",
+              flush=True)
         for c in res["cracks"]:
             print(f"  perforation x = {c['x']:4.0f}: started at t = {c['started']}, height "
                   f"{c['height']:.1f}, drift {c['drift']:+.1f}, "

@@ -78,7 +78,7 @@ LinearSolver *HFRAC_NS::make_linear_solver(MPI_Comm, int, int, int, double, int)
 static constexpr int NOFLOW = -1;
 static constexpr int FIXED = -2;    // FIXED - k: fixed-pressure boundary k
 static constexpr double LEN_FLOOR = 0.05;
-static constexpr int NVECTOR = 21;
+static constexpr int NVECTOR = 26;
 static constexpr int VERIFY_MAX = 4000;    // largest system the verify keyword solves densely
 // refinements of one pressure solve, at most (measured: at most 9 on the isolated case of
 // examples/flow at contrast 1e14; 0-18 in a whole in.well run on packing seeds 1-10)
@@ -2694,8 +2694,13 @@ double FixHFRACFlow::compute_vector(int n)
     case 17:
     case 18:
     case 19:
-    case 20: {
-      double reach[6];
+    case 20:
+    case 21:
+    case 22:
+    case 23:
+    case 24:
+    case 25: {
+      double reach[11];
       fracture_reach(reach);
       return reach[n - 15];
     }
@@ -2710,14 +2715,15 @@ double FixHFRACFlow::compute_vector(int n)
    The fracture joined to the injection node (that of compute_vector's pressure: the first rate
    boundary, else the first source's pore) through broken throats: their count, the bounding
    box of their bonds' midpoints (xlo xhi ylo yhi) and the largest distance of a midpoint from
-   the injection point (the source's point, or the mean of the rate boundary's wall midpoints).
-   A crack that is not joined, a microcrack or a beam broken in compression away from the
-   fractures, is not counted. All 0 while none is joined. broken is the same on every rank.
+   the injection point (the source's point, or the mean of the rate boundary's wall midpoints);
+   then the count and the bounding box of the other broken throats (microcracks, beams broken in
+   compression away from the fractures). A bounding box is 0 while it holds no throat. broken
+   is the same on every rank.
 ------------------------------------------------------------------------- */
 
 void FixHFRACFlow::fracture_reach(double *out) const
 {
-  for (int k = 0; k < 6; k++) out[k] = 0.0;
+  for (int k = 0; k < 11; k++) out[k] = 0.0;
   if (!built) return;
   int start = -1;
   for (auto &b : bnds)
@@ -2726,53 +2732,61 @@ void FixHFRACFlow::fracture_reach(double *out) const
       break;
     }
   if (start < 0 && !sources.empty()) start = sources[0].node;
-  if (start < 0) return;
+  std::vector<char> counted(nthroats, 0);
   double x0 = 0.0, y0 = 0.0;
-  if (start < npores) {
-    x0 = sources[0].x;
-    y0 = sources[0].y;
-  } else {
-    int nwall = 0;
-    for (int q = node_throat_ptr[start]; q < node_throat_ptr[start + 1]; q++) {
-      x0 += throats[node_throat[q]].mx;
-      y0 += throats[node_throat[q]].my;
-      nwall++;
+  if (start >= 0) {
+    if (start < npores) {
+      x0 = sources[0].x;
+      y0 = sources[0].y;
+    } else {
+      int nwall = 0;
+      for (int q = node_throat_ptr[start]; q < node_throat_ptr[start + 1]; q++) {
+        x0 += throats[node_throat[q]].mx;
+        y0 += throats[node_throat[q]].my;
+        nwall++;
+      }
+      if (nwall) x0 /= nwall, y0 /= nwall;
     }
-    if (nwall) x0 /= nwall, y0 /= nwall;
-  }
-  std::vector<char> seen(nnodes, 0), counted(nthroats, 0);
-  std::vector<int> stack = {start};
-  seen[start] = 1;
-  int count = 0;
-  double xlo = INFINITY, xhi = -INFINITY, ylo = INFINITY, yhi = -INFINITY, far = 0.0;
-  while (!stack.empty()) {
-    const int n = stack.back();
-    stack.pop_back();
-    for (int q = node_throat_ptr[n]; q < node_throat_ptr[n + 1]; q++) {
-      const int t = node_throat[q];
-      const Throat &th = throats[t];
-      const int other = (th.a == n) ? th.b : th.a;
-      if (!broken[t] || counted[t]) continue;
-      counted[t] = 1;
-      count++;
-      xlo = std::min(xlo, th.mx);
-      xhi = std::max(xhi, th.mx);
-      ylo = std::min(ylo, th.my);
-      yhi = std::max(yhi, th.my);
-      far = std::max(far, std::hypot(th.mx - x0, th.my - y0));
-      if (other >= 0 && !seen[other]) {
-        seen[other] = 1;
-        stack.push_back(other);
+    std::vector<char> seen(nnodes, 0);
+    std::vector<int> stack = {start};
+    seen[start] = 1;
+    while (!stack.empty()) {
+      const int n = stack.back();
+      stack.pop_back();
+      for (int q = node_throat_ptr[n]; q < node_throat_ptr[n + 1]; q++) {
+        const int t = node_throat[q];
+        if (!broken[t] || counted[t]) continue;
+        counted[t] = 1;
+        const int other = (throats[t].a == n) ? throats[t].b : throats[t].a;
+        if (other >= 0 && !seen[other]) {
+          seen[other] = 1;
+          stack.push_back(other);
+        }
       }
     }
   }
-  if (!count) return;
-  out[0] = count;
-  out[1] = xlo;
-  out[2] = xhi;
-  out[3] = ylo;
-  out[4] = yhi;
+  // the bounding boxes: out[1..4] of the joined throats, out[7..10] of the others
+  double box[2][4] = {{INFINITY, -INFINITY, INFINITY, -INFINITY},
+                      {INFINITY, -INFINITY, INFINITY, -INFINITY}};
+  int count[2] = {0, 0};
+  double far = 0.0;
+  for (int t = 0; t < nthroats; t++) {
+    if (!broken[t]) continue;
+    const Throat &th = throats[t];
+    const int k = counted[t] ? 0 : 1;
+    count[k]++;
+    box[k][0] = std::min(box[k][0], th.mx);
+    box[k][1] = std::max(box[k][1], th.mx);
+    box[k][2] = std::min(box[k][2], th.my);
+    box[k][3] = std::max(box[k][3], th.my);
+    if (!k) far = std::max(far, std::hypot(th.mx - x0, th.my - y0));
+  }
+  out[0] = count[0];
   out[5] = far;
+  out[6] = count[1];
+  for (int k = 0; k < 2; k++)
+    if (count[k])
+      for (int j = 0; j < 4; j++) out[k ? 7 + j : 1 + j] = box[k][j];
 }
 
 /* ---------------------------------------------------------------------- */
