@@ -154,3 +154,17 @@ def test_the_inputs_defaults_are_the_drivers():
     for name, value in want.items():
         assert float(given[name]) == pytest.approx(value, rel=1e-5), name
     assert given["pot"] == horizontal.POT and given["hold"] == "free" and given["loose"] == "open"
+
+
+def test_which_rule_ended_the_run():
+    # the last row of steps.txt: ..., the fed cracks' top (column 8), the other beams' (9)
+    def row(top, off):
+        return np.array([[30.0, 4e-3, 0.4, 0.3, 0.1, 200, 10, top, off]])
+
+    Y = horizontal.YSTOP
+    assert horizontal.ended(row(Y + 0.1, 0.0)) == "stop height"
+    assert horizontal.ended(row(Y + 0.1, Y + 2.0)) == "stop height"    # both: the cracks'
+    assert horizontal.ended(row(Y - 5.0, Y + 0.1)) == "off the cracks"
+    assert horizontal.ended(row(Y - 5.0, Y - 1.0)) == "steps"
+    assert horizontal.ended(row(Y + 0.1, 0.0), stopped="ERROR: ...") == "error"
+    assert set(horizontal.ENDS) == {"error", "stop height", "off the cracks", "steps"}

@@ -203,17 +203,24 @@ def cracks(br, st, last):
     return out, int(np.sum(owner < 0))
 
 
+def ended(st, stopped=None):
+    """Which of in.horizontal's rules ended the run, from its last row of steps.txt (column 8:
+    the top of the fed cracks, 9: of the other broken beams): a key of ENDS."""
+    if stopped:
+        return "error"
+    if st[-1, 7] > YSTOP:
+        return "stop height"
+    return "off the cracks" if st[-1, 8] > YSTOP else "steps"
+
+
 def analyse(out, seed, wall, par, stopped=None):
     br = fracture.read_breaks(os.path.join(out, "breaks.txt"))
     st = fracture.read_steps(os.path.join(out, "steps.txt"))
     st = st[st[:, 0] > 0]
     prefix = os.path.join(out, "frames", "pores")
     last = fracture.Frame(prefix, fracture.frames(prefix)[-1])
-    # which rule ended the run (steps.txt: the fed cracks' top, then the other beams')
-    ended = ("error" if stopped else "stop height" if st[-1, 7] > YSTOP else
-             "off the cracks" if st[-1, 8] > YSTOP else "steps")
     res = {"seed": seed, "wall_s": wall, "inputs": par, "steps": int(len(st)), "stopped": stopped,
-           "ended": ended, "time": float(st[-1, 0]), "broken": int(len(br))}
+           "ended": ended(st, stopped), "time": float(st[-1, 0]), "broken": int(len(br))}
     res.update(hrun.log_times(os.path.join(out, "log.lammps")))
     res["s_per_broken_beam"] = wall / max(len(br), 1)
     res["pattern"] = fracture.pattern(last, br, (0.5 * (X0 + X1), 0.0))
