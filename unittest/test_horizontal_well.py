@@ -75,6 +75,35 @@ def test_one_crack_first_and_a_second_once_the_pressure_has_built_up(breakdown):
     assert second["grew"][1] > res["pressures"]["breakdown"] * (1.0 + 1e-3)
 
 
+def test_the_stop_rules_measure_the_fed_cracks(breakdown):
+    # steps.txt's last two columns (fix hfrac/flow's f_flow[20] and f_flow[26]) against the
+    # same measure done here on the last dump: the broken throats joined to the wellbore's node
+    # (the one past the last pore) through broken throats, and the others, by the largest y of
+    # their bonds' midpoints (the data file's positions: the beams' reference geometry)
+    out, par = breakdown
+    st = fracture.read_steps(os.path.join(out, "steps.txt"))
+    prefix = os.path.join(out, "frames", "pores")
+    last = fracture.Frame(prefix, fracture.frames(prefix)[-1])
+    assert last.step == len(st[st[:, 0] > 0])    # the dump of the last step
+    xy, _, _ = fracture.read_data(os.path.join(out, "hwell.data"))
+    th = last.broken()
+    well = len(last.pores)
+    fed, reached, grew = set(), {well}, True
+    while grew:
+        grew = False
+        for k, (a, b) in enumerate(th[:, 2:4].astype(int)):
+            if k not in fed and (a in reached or b in reached):
+                fed.add(k)
+                grew = True
+                reached.update(n for n in (a, b) if n >= 0)
+    y = 0.5 * (xy[th[:, 0].astype(int), 1] + xy[th[:, 1].astype(int), 1])
+    off = [k for k in range(len(th)) if k not in fed]
+    assert len(fed) >= 10    # two cracks have grown by the last step
+    assert st[-1, 7] == pytest.approx(y[list(fed)].max(), abs=1e-9)
+    assert st[-1, 8] == pytest.approx(y[off].max() if off else 0.0, abs=1e-9)
+    assert st[-1, 7] < horizontal.YSTOP and horizontal.ended(st) == "steps"
+
+
 class _Frame:
     """A dump with the given pores (x, y) and broken throats (tag1, tag2, pore1, pore2)."""
 
