@@ -160,6 +160,7 @@ def test_a_crack_that_drifts_past_the_midline_stays_its_perforations():
     (["--E0", "nan"], "--E0 must be a positive number"),
     (["--surround", "stiff"], "--surround must be a stiffness or auto"),
     (["--surround", "-0.01"], "--surround must be a stiffness >= 0 or auto"),
+    (["--pot", "granite"], "--pot: invalid choice: 'granite'"),
 ])
 def test_bad_scene_options_stop_with_one_line(argv, says, tmp_path, capsys):
     with pytest.raises(SystemExit):
