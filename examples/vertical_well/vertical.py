@@ -30,10 +30,8 @@ INPUT = os.path.join(HERE, "in.vertical")
 sys.path.insert(0, os.path.join(HERE, "..", "crack"))
 import crack  # noqa: E402
 
-# the lattice (potentials/huang2013.hfrac): plane Young's modulus and the toughness measured by
-# examples/crack (case toughness)
-E_LATTICE = crack.E_LATTICE
-K_IC = crack.K_IC_GUIDED
+# the lattice's plane Young's modulus and toughness, per set of beams: crack.LATTICES (measured
+# by examples/uniaxial and examples/crack)
 # the rock and fluid of the paper's section 4.1: E0 = 30 GPa, c_T = 1e-9 1/Pa, k0 = 1e-19 m^2,
 # mu = 1e-2 Pa s, lambda = 1e-8
 ROCK = {"E0": 30e9, "ct": 1e-9, "k0": 1e-19, "mu": 1e-2}
@@ -43,7 +41,7 @@ LAMBDA = 1e-8
 RW = 2.0
 S_CONF = 1e-3
 APERTURE = 1e-3
-# the high rate is chosen for K_m = 1 (toughness K_IC, viscosity mu') and a plane-strain KGD
+# the high rate is chosen for K_m = 1 (toughness K_Ic, viscosity mu') and a plane-strain KGD
 # M vertex reaching 0.35 of the width at time T_REACH of the 100 x 100 scene
 K_M_HIGH = 1.0
 T_REACH = 40.0
@@ -58,15 +56,17 @@ SCHEMES = {"coupled": {"hold": "free"},
                      "hold": "hold"}}
 
 
-def inputs(width, case, K_m_high=K_M_HIGH):
+def inputs(width, case, K_m_high=K_M_HIGH, pot="huang2013"):
     """The dimensionless inputs of a case (rate q, lam, km, fstore) and their physical
-    equivalent (hfrac.units) with its dimensionless toughness K_m."""
-    fstore = 1.0 / (ROCK["ct"] * ROCK["E0"] / E_LATTICE)
-    Kp = 4.0 * math.sqrt(2.0 / math.pi) * K_IC
+    equivalent (hfrac.units) with its dimensionless toughness K_m, for the beams of
+    potentials/POT.hfrac (their lattice's E' and K_Ic: crack.LATTICES)."""
+    E, K_Ic = crack.LATTICES[pot]["E"], crack.LATTICES[pot]["K_Ic"]
+    fstore = 1.0 / (ROCK["ct"] * ROCK["E0"] / E)
+    Kp = 4.0 * math.sqrt(2.0 / math.pi) * K_Ic
     # the high-rate case: E'^3 mu' Q = (K' / K_m)^4, and the M vertex L(T) = 0.35 x 100
-    P = (Kp / K_m_high) ** 4 / E_LATTICE ** 3
+    P = (Kp / K_m_high) ** 4 / E ** 3
     L = 0.35 * 100.0
-    Q = crack.m_vertex_rate(L, T_REACH, E_LATTICE, P)    # volume rate
+    Q = crack.m_vertex_rate(L, T_REACH, E, P)    # volume rate
     mu_p = P / Q
     km = mu_p * LAMBDA / (12.0 * fstore)
     lam = LAMBDA
@@ -77,18 +77,18 @@ def inputs(width, case, K_m_high=K_M_HIGH):
     elif case != "high":
         raise ValueError(f"unknown case {case!r}: use high, half or lowvisc")
     mu_p = 12.0 * km * fstore / lam
-    K_m = Kp * (E_LATTICE ** 3 * mu_p * Q) ** -0.25
+    K_m = Kp * (E ** 3 * mu_p * Q) ** -0.25
     # the physical equivalent: the length unit from kmatrix = k0 / L*^2, the time unit from
     # lambda with the rock's k0 and the fluid's viscosity (mu 100 times lower for lowvisc)
     mu = ROCK["mu"] * LAMBDA / lam
     Lstar = math.sqrt(ROCK["k0"] / km)
-    s = Scales.for_lambda(lam, ROCK["k0"], mu, ROCK["E0"], Lstar, ROCK["ct"], E_LATTICE)
+    s = Scales.for_lambda(lam, ROCK["k0"], mu, ROCK["E0"], Lstar, ROCK["ct"], E)
     phys = {"E0_Pa": ROCK["E0"], "ct_per_Pa": ROCK["ct"], "k0_m2": ROCK["k0"], "mu_Pa_s": mu,
             "length_unit_m": Lstar, "time_unit_s": s.t, "stress_unit_Pa": s.stress,
             "rate_m2_per_s": s.rate_si(Q * fstore), "confining_stress_Pa": s.pressure_si(S_CONF),
-            "sample_side_m": width * Lstar, "K_Ic_Pa_sqrt_m": K_IC * s.stress * math.sqrt(Lstar)}
+            "sample_side_m": width * Lstar, "K_Ic_Pa_sqrt_m": K_Ic * s.stress * math.sqrt(Lstar)}
     return {"q": Q * fstore, "Q_volume": Q, "lam": lam, "km": km, "fstore": fstore,
-            "mu_prime": mu_p, "K_m": K_m, "physical": phys}
+            "mu_prime": mu_p, "K_m": K_m, "pot": pot, "physical": phys}
 
 
 def run_case(out, case, width, seed, np_=1, steps=400, dt=0.5, progress=False, matrix="no",
@@ -101,7 +101,7 @@ def run_case(out, case, width, seed, np_=1, steps=400, dt=0.5, progress=False, m
         net = packing.pack(width, width, seed=seed, holes=[("circle", c, c, RW)])
         write_data(data, net)
         packing.write_triangles(data + ".triangles", net)
-    par = inputs(width, case, K_m_high)
+    par = inputs(width, case, K_m_high, (extra or {}).get("pot", "huang2013"))
     v = {"data": "well.data", "width": width, "xc": c, "yc": c, "rw": RW,
          "wstore": math.pi * RW * RW, "q": par["q"], "lam": par["lam"], "km": par["km"],
          "aperture": APERTURE, "fstore": par["fstore"], "s": S_CONF, "dt": dt, "steps": steps,
@@ -321,9 +321,9 @@ def main(argv=None):
     ap.add_argument("--Km", type=float, default=K_M_HIGH,
                     help=f"K_m of the high case (default {K_M_HIGH}); the others follow from it")
     ap.add_argument("--matrix", default="no", choices=["yes", "no"])
-    ap.add_argument("--pot", default="huang2013",
+    ap.add_argument("--pot", default="huang2013", choices=sorted(crack.LATTICES),
                     help="parameter set in potentials/ (default huang2013; the rates, K_m and the "
-                         "physical equivalent are computed from huang2013's measured E' and K_Ic)")
+                         "physical equivalent follow its lattice's E' and K_Ic)")
     ap.add_argument("--hold", default=None,
                     help='loose pieces: free (held, without contacts; the default of the coupled '
                          'scheme), hold (the paper\'s scheme\'s) or "tether K" (fix hfrac/relax '
@@ -366,7 +366,7 @@ def main(argv=None):
                 # a run that stops with an error is reported, with its message, and the others
                 # go on; its last frame is measured and drawn (the means of summary leave it out)
                 failed = hrun.error_line(str(e))
-                wall, par = time.perf_counter() - t0, inputs(a.width, case, a.Km)
+                wall, par = time.perf_counter() - t0, inputs(a.width, case, a.Km, a.pot)
                 print(f"  stopped: {failed}", flush=True)
                 if not fracture.frames(os.path.join(out, "frames", "pores")):
                     res = {"case": name, "seed": seed, "width": a.width, "failed": failed}
