@@ -173,6 +173,18 @@ def test_graph_of_a_y_shaped_fracture():
     assert sum(len(c) for c in fracture.branches(g)) == 12
 
 
+def test_the_fed_fracture_leaves_out_microcracks():
+    # a bi-wing from the well (node 6, past the 6 pores: two arms of 2 throats) and beside it an
+    # isolated microcrack of one throat: 4 tips in all, 2 of them on the fed fracture
+    frame = FakeFrame([(1.0, 0.0), (2.0, 0.0), (-1.0, 0.0), (-2.0, 0.0), (1.5, 1.5), (1.5, 2.5)],
+                      [(6, 0), (0, 1), (6, 2), (2, 3), (4, 5)])
+    mids = [(0.5, 0.1), (1.5, -0.1), (-0.5, 0.1), (-1.5, -0.1), (1.6, 2.0)]
+    br = np.array([[1, k + 1, k + 2, 1.0, x, y, 0.0, 0.0, k + 1] for k, (x, y) in enumerate(mids)])
+    m = fracture.pattern(frame, br, (0.0, 0.0))
+    assert (m["tips"], m["fed_tips"]) == (4, 2)
+    assert (m["fed_throats"], m["fed_branch_points"]) == (4, 0)
+
+
 def test_box_dimension_of_a_line_and_a_plane():
     # over one decade of box sizes (2 to 25 on a set 100 across) the count of a line is
     # L / s + 1, not L / s: the extra box biases the slope by up to about s_max / L (0.25) at

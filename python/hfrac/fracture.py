@@ -16,7 +16,9 @@ Measures (`pattern`):
   R, the largest distance of a broken beam from the well), box-counting dimension of the broken
   beams' midpoints (boxes from 2 bond lengths to R/2, least squares in log-log), stimulated
   area (convex hull of the broken beams' midpoints), maximum aperture and the mean aperture in
-  rings of distance from the well.
+  rings of distance from the well. The same counts for the fracture the well feeds (the graph's
+  component that holds the node "well"): `fed_throats`, `fed_tips`, `fed_branch_points`; they
+  leave out the microcracks beside and ahead of it, which count as tips of their own.
 """
 import math
 import os
@@ -178,6 +180,8 @@ def pattern(frame, breaks, centre, nrings=8):
     tips = [n for n, d in deg.items() if d == 1 and n != "well"]
     bpoints = [n for n, d in deg.items() if d >= 3 and n != "well"]
     chains = branches(g)
+    import networkx as nx
+    fed = nx.node_connected_component(g, "well") if "well" in g else set()
 
     def rad(n):
         return math.hypot(g.nodes[n]["x"] - c[0], g.nodes[n]["y"] - c[1])
@@ -198,6 +202,9 @@ def pattern(frame, breaks, centre, nrings=8):
     return {"step": int(frame.step), "time": frame.time, "broken": int(len(br)),
             "radius": R, "length": float(sum(g.edges[e]["length"] for e in g.edges())),
             "tips": len(tips), "branch_points": len(bpoints), "branches": len(chains),
+            "fed_throats": int(g.subgraph(fed).number_of_edges()),
+            "fed_tips": sum(1 for n in tips if n in fed),
+            "fed_branch_points": sum(1 for n in bpoints if n in fed),
             "arms_at_half_radius": int(arms),
             "box_dimension": D, "box_sizes": sizes, "box_counts": counts,
             "stimulated_area": area,
