@@ -856,6 +856,7 @@ void FixHFRACFlow::make_throats()
     if (throats[t].b >= 0) node_throat[fill[throats[t].b]++] = t;
   }
   broken.assign(nthroats, 0);
+  broken_version++;
   aperture.assign(nthroats, 0.0);
 }
 
@@ -1088,7 +1089,10 @@ void FixHFRACFlow::update_broken_from_bonds()
   for (int t = 0; t < nthroats; t++) {
     const bool present = std::binary_search(bonds.begin(), bonds.end(),
                                             std::make_pair(throats[t].ti, throats[t].tj));
-    if (broken[t] != !present) changed_since_setup++;
+    if (broken[t] != !present) {
+      changed_since_setup++;
+      broken_version++;
+    }
     broken[t] = !present;
   }
 }
@@ -1109,6 +1113,7 @@ void FixHFRACFlow::beam_removed(tagint lo, tagint hi)
   if (broken[t]) return;
   broken[t] = 1;
   changed_since_setup++;
+  broken_version++;
   last_solve_relaxed = couple_done = false;
   if (!all_active()) partition();    // matrix no: the new throat's pores join the system
   if (resolve && step_open) solve();
@@ -2699,11 +2704,13 @@ double FixHFRACFlow::compute_vector(int n)
     case 22:
     case 23:
     case 24:
-    case 25: {
-      double reach[11];
-      fracture_reach(reach);
-      return reach[n - 15];
-    }
+    case 25:
+      // one search per change of the broken throats (a thermo line asks for several values)
+      if (reach_version != broken_version) {
+        fracture_reach(reach_cache);
+        reach_version = broken_version;
+      }
+      return reach_cache[n - 15];
     default: {
       const int k = (n - NVECTOR) / 2;
       return (n - NVECTOR) % 2 ? bnds[k].flow : bnds[k].pressure;

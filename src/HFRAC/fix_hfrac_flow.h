@@ -193,6 +193,9 @@ class FixHFRACFlow : public Fix, public HFRAC_NS::RelaxListener {
   std::vector<char> cache_have;
 
   void fracture_reach(double *out) const;
+  // fracture_reach's values, searched at broken_version (counts the changes of broken)
+  double reach_cache[11] = {};
+  bigint broken_version = 0, reach_version = -1;
   void build_lattice();
   void check_pores_against_bonds();
   void make_throats();
