@@ -30,8 +30,6 @@ INPUT = os.path.join(HERE, "in.vertical")
 sys.path.insert(0, os.path.join(HERE, "..", "crack"))
 import crack  # noqa: E402
 
-# the lattice's plane Young's modulus and toughness, per set of beams: crack.LATTICES (measured
-# by examples/uniaxial and examples/crack)
 # the rock and fluid of the paper's section 4.1: E0 = 30 GPa, c_T = 1e-9 1/Pa, k0 = 1e-19 m^2,
 # mu = 1e-2 Pa s, lambda = 1e-8
 ROCK = {"E0": 30e9, "ct": 1e-9, "k0": 1e-19, "mu": 1e-2}
