@@ -204,6 +204,45 @@ def test_tension_example_fails_by_a_transverse_crack(tension):
     assert abs(slope) < math.tan(math.radians(30))    # roughly perpendicular to the load
 
 
+def test_halt_ends_an_avalanche_at_the_first_state_past_the_drop(tmp):
+    """in.uniaxial with midstop yes (fix hfrac/relax halt on the top band's load): tension of a
+    small sample fails in one load step's avalanche, and the run ends within it, at the first
+    relaxed state whose load has fallen by drop below its largest value at a step's end. Its
+    beams are the first ones of the whole avalanche (midstop no), in the same order; and one
+    removal fewer (maxbreak, the same sequence cut one beam earlier) has not passed the drop."""
+    data, _ = small_sample(tmp)
+    drop = 0.5
+    runs = {}
+    for name, extra in (("whole", "variable midstop index no\n"),
+                        ("halted", "variable midstop index yes\n")):
+        d = tmp / name
+        d.mkdir()
+        run_lmp(uniaxial(data, d, extra + f"variable drop index {drop}\n"), d, 1)
+        runs[name] = (np.loadtxt(d / "stress_strain.csv", delimiter=",", skiprows=1, ndmin=2),
+                      np.loadtxt(d / "breaks.txt", ndmin=2))
+    (sw, bw), (sh, bh) = runs["whole"], runs["halted"]
+    assert sh.shape[1] == 11 and sh[-1, 0] == sw[-1, 0]    # the same failing step, the last
+    fail = int(sh[-1, 0])
+    n_in_step = int(sh[-1, 5])
+    assert 0 < n_in_step < int(sw[-1, 5])                 # cut within the avalanche
+    assert len(bh) < len(bw)
+    assert np.array_equal(bh[:, 1:3], bw[:len(bh), 1:3])  # the same beams, the same order
+    peak_load = sh[:-1, 10].max()                         # largest load at a step's end
+    assert sh[-1, 10] <= (1 - drop) * peak_load
+    assert sh[-1, 7] <= 1e-6                              # an equilibrium
+    assert np.array_equal(sh[:-1], sw[:-1])               # the steps before: as without halt
+    assert sh[:-1, 5].max() < n_in_step - 1               # maxbreak below cuts the last step only
+    d = tmp / "one_fewer"
+    d.mkdir()
+    run_lmp(uniaxial(data, d, f"variable midstop index no\nvariable drop index {drop}\n"
+                     f"variable steps index {fail}\nvariable maxbreak index {n_in_step - 1}\n"),
+            d, 1)
+    s1 = np.loadtxt(d / "stress_strain.csv", delimiter=",", skiprows=1, ndmin=2)
+    row = s1[s1[:, 0] == fail][0]
+    assert row[5] == n_in_step - 1
+    assert row[10] > (1 - drop) * peak_load
+
+
 BAD_FIX = [
     ("fix qs all hfrac/relax tol -1", "Fix hfrac/relax tol must lie in [1e-12, 1), not -1"),
     ("fix qs all hfrac/relax method newt", "Unknown fix hfrac/relax method newt"),
@@ -222,6 +261,10 @@ BAD_FIX = [
      "Only one fix hfrac/relax may be defined; fix qs2 is another"),
     ("group g id 1\nset group g diameter 0.0\nfix qs all hfrac/relax",
      "Bond style hfrac/beam: atom 1 has radius 0; radii must be > 0 and finite"),
+    ("fix qs all hfrac/relax halt drop", "Fix hfrac/relax halt needs a variable v_name, not drop"),
+    ("fix qs all hfrac/relax halt v_nope", "Fix hfrac/relax halt variable nope does not exist"),
+    ("variable s string abc\nfix qs all hfrac/relax halt v_s",
+     "Fix hfrac/relax halt variable s is not equal-style"),
 ]
 
 

@@ -38,7 +38,8 @@ def run(args):
            "de": args.de, "steps": args.steps, "tol": args.tol, "method": args.method,
            "compress": args.compression, "out": args.out, "potdir": args.potdir,
            "pot": args.pot, "maxiter": args.maxiter, "rewind": args.rewind,
-           "unconverged": args.unconverged, "loose": args.loose, "hold": args.hold}
+           "unconverged": args.unconverged, "loose": args.loose, "hold": args.hold,
+           "midstop": args.midstop}
     cmd = sum((["-var", k, str(v)] for k, v in var.items()), [])
     log = os.path.join(args.out, "log.lammps")
     t0 = time.perf_counter()
@@ -68,7 +69,7 @@ def analyse(args, wall):
            "pot": args.pot, "maxiter": args.maxiter, "rewind": args.rewind,
            "unconverged": args.unconverged, "unconverged_relaxations": unconverged(args.out),
            "first_unconverged_step": first_unconverged(s, args.tol),
-           "loose_max": args.loose, "hold": args.hold,
+           "loose_max": args.loose, "hold": args.hold, "midstop": args.midstop,
            "loose_at_end": int(s[-1, 9]) if s.shape[1] > 9 else None,
            "discs": discs(args.out)}
     with open(os.path.join(args.out, "uniaxial.json"), "w") as f:
@@ -186,6 +187,9 @@ def main(argv=None):
     ap.add_argument("--hold", default="hold",
                     help='loose pieces: hold (default), free (held, without contacts) or "tether K" '
                          '(fix hfrac/relax loose)')
+    ap.add_argument("--midstop", default=None, choices=["yes", "no"],
+                    help="end within an avalanche at the 50 %% drop (in.uniaxial midstop; "
+                         "default no; compression yes)")
     ap.add_argument("--np", type=int, default=1)
     ap.add_argument("--no-plots", action="store_true")
     ap.add_argument("--out", default=os.path.join(HERE, "out"))
@@ -200,6 +204,10 @@ def main(argv=None):
         # after the compressive peak, sliding and crushing blocks need not have a nearby
         # equilibrium: the run ends after the first load step that stops above tol (README)
         args.unconverged = "error" if args.mode == "tension" else "continue"
+    if args.midstop is None:
+        # in tension the whole avalanche is the crack of Fig. 3c and takes a few seconds; in
+        # compression the rest of it, past the drop, is most of the run (README)
+        args.midstop = "no" if args.mode == "tension" else "yes"
     args.out = os.path.abspath(args.out)
     wall = run(args)
     res, s, ip = analyse(args, wall)

@@ -32,6 +32,7 @@
 #include "hfrac_beam_kernel.h"
 #include "hfrac_listener.h"
 #include "hfrac_newton.h"
+#include "input.h"
 #include "math_const.h"
 #include "modify.h"
 #include "neigh_list.h"
@@ -40,6 +41,7 @@
 #include "pair_hfrac_contact.h"
 #include "platform.h"
 #include "update.h"
+#include "variable.h"
 
 #include <Eigen/Dense>
 
@@ -52,7 +54,7 @@ using namespace FixConst;
 using MathConst::MY_PI;
 using namespace HFRAC_NS;
 
-static constexpr int NVECTOR = 10;
+static constexpr int NVECTOR = 11;
 static constexpr double REGULARISE = 1e-10;
 /* An element whose block moved by more than TRACK x k_n, or by more than TRACK_REL of its own
    largest entry (a light contact, whose stiffness grows from zero), from the one in the
@@ -87,13 +89,14 @@ static constexpr double TOL_MIN = 1e-12;    // smallest tol: 100 x the rounding 
 /* ---------------------------------------------------------------------- */
 
 FixHFRACRelax::FixHFRACRelax(LAMMPS *_lmp, int narg, char **arg) :
-    Fix(_lmp, narg, arg), logname(nullptr), logfp(nullptr), beam(nullptr), contact(nullptr),
-    solver(nullptr), reneighbor_next(false), fscale(1.0), lscale(1.0), nmobile(0), store(nullptr),
-    id_store(nullptr), have_prev(false), have_incr(false), natoms_prev(0), pending(false),
-    end_tau(2.0), last_tau(0.0), step_lambda(1.0), nbroken(0), step_breaks(0), step_relax(0),
-    step_iter(0), step_linear(0), step_factor(0), last_iter(0), step_couple(0), last_residual(0.0),
-    worst_tag(0), nloose(0), graph_built(false), stalled(false), ndamped(0), norm2(0.0),
-    unbalanced(false), nunbalanced(0), sym_groupbit(0), sym_dir(0)
+    Fix(_lmp, narg, arg), logname(nullptr), logfp(nullptr), halt_name(nullptr), halt_var(-1),
+    halted(false), beam(nullptr), contact(nullptr), solver(nullptr), reneighbor_next(false),
+    fscale(1.0), lscale(1.0), nmobile(0), store(nullptr), id_store(nullptr), have_prev(false),
+    have_incr(false), natoms_prev(0), pending(false), end_tau(2.0), last_tau(0.0), step_lambda(1.0),
+    nbroken(0), step_breaks(0), step_relax(0), step_iter(0), step_linear(0), step_factor(0),
+    last_iter(0), step_couple(0), last_residual(0.0), worst_tag(0), nloose(0), graph_built(false),
+    stalled(false), ndamped(0), norm2(0.0), unbalanced(false), nunbalanced(0), sym_groupbit(0),
+    sym_dir(0)
 {
   method = NEWTON;
   tether = 0.0;
@@ -206,6 +209,13 @@ FixHFRACRelax::FixHFRACRelax(LAMMPS *_lmp, int narg, char **arg) :
         error->all(FLERR, iarg + 2, "Fix hfrac/relax symmetry direction must be x or y, not {}",
                    arg[iarg + 2]);
       iarg += 1;
+    } else if (strcmp(arg[iarg], "halt") == 0) {
+      need("halt");
+      if (strncmp(arg[iarg + 1], "v_", 2) != 0 || !arg[iarg + 1][2])
+        error->all(FLERR, iarg + 1, "Fix hfrac/relax halt needs a variable v_name, not {}",
+                   arg[iarg + 1]);
+      delete[] halt_name;
+      halt_name = utils::strdup(arg[iarg + 1] + 2);
     } else if (strcmp(arg[iarg], "log") == 0) {
       need("log");
       delete[] logname;
@@ -248,6 +258,7 @@ FixHFRACRelax::~FixHFRACRelax()
   auto *pair = force && force->pair ? dynamic_cast<PairHFRACContact *>(force->pair) : nullptr;
   if (pair && pair->inert == &loose) pair->inert = nullptr;
   if (logfp) fclose(logfp);
+  delete[] halt_name;
   delete[] logname;
   delete solver;
   if (id_store && modify->nfix) modify->delete_fix(id_store);
@@ -289,6 +300,13 @@ void FixHFRACRelax::init()
   for (auto &ifix : modify->get_fix_by_style("^hfrac/relax$"))
     if (ifix != this)
       error->all(FLERR, "Only one fix hfrac/relax may be defined; fix {} is another", ifix->id);
+  if (halt_name) {
+    halt_var = input->variable->find(halt_name);
+    if (halt_var < 0)
+      error->all(FLERR, "Fix hfrac/relax halt variable {} does not exist", halt_name);
+    if (!input->variable->equalstyle(halt_var))
+      error->all(FLERR, "Fix hfrac/relax halt variable {} is not equal-style", halt_name);
+  }
   if (domain->dimension != 2) error->all(FLERR, "Fix hfrac/relax requires dimension 2");
   if (atom->tag_enable == 0 || !atom->map_style)
     error->all(FLERR, "Fix hfrac/relax requires atom IDs and an atom map");
@@ -500,6 +518,7 @@ int FixHFRACRelax::relax_and_break(int vflag, bool relaxed)
   int nb = 0;
   if (!relaxed) last_iter = relax();
   bool more = false;
+  halted = false;
   while (breakflag && nb < maxbreak) {
     const double t0 = platform::walltime();
     if (!(more = break_worst())) break;
@@ -507,6 +526,14 @@ int FixHFRACRelax::relax_and_break(int vflag, bool relaxed)
     last_iter = relax();
     timing[T_REBREAK] += platform::walltime() - t0;
     ntiming[T_REBREAK]++;
+    // halt: the state just relaxed (forces current on every disc) meets the input's end
+    // rule, e.g. a stress drop within an avalanche. Tested only on states in equilibrium:
+    // break_worst() removes nothing from one out of it, so the loop ends there anyway
+    if (halt_var >= 0 && !unbalanced && input->variable->compute_equal(halt_var) != 0.0) {
+      halted = true;
+      more = true;    // beams may be left above eq. 3: the largest tau is unknown
+      break;
+    }
   }
   // the largest tau left, if the loop found it (else unknown: 2)
   end_tau = (breakflag && !more) ? last_tau : 2.0;
@@ -1737,6 +1764,8 @@ double FixHFRACRelax::compute_vector(int n)
       return (double) nloose;
     case 9:
       return step_couple;
+    case 10:
+      return halted ? 1.0 : 0.0;
   }
   return 0.0;
 }

@@ -60,6 +60,11 @@ class FixHFRACRelax : public Fix, public HFRAC_NS::Relaxer {
   double tol, dtmax;
   char *logname;
   FILE *logfp;
+  // halt: an equal-style variable tested after each removal's relaxation; nonzero ends this
+  // timestep's removals (output [11] then 1)
+  char *halt_name;
+  int halt_var;
+  bool halted;
 
   class BondHFRACBeam *beam;
   class PairHFRACContact *contact;
