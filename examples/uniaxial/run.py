@@ -64,6 +64,8 @@ def analyse(args, wall):
            "strain_at_peak": p["strain_at_peak"], "broken_at_peak": p["broken_at_peak"],
            "broken_total": int(s[-1, 4]), "load_steps": p["load_steps"], "wall_time_s": wall,
            "post_peak_drop": p["drop_at_end"],
+           # the top band's load (column 11): the drop midstop ends on
+           "load_drop_at_end": float(1 - s[-1, 10] / s[:, 10].max()) if s.shape[1] > 10 else None,
            "seed": args.seed, "packing_seed": args.packing_seed, "de": args.de, "tol": args.tol,
            "method": args.method, "compression_in_eq3": args.compression, "ranks": args.np,
            "pot": args.pot, "maxiter": args.maxiter, "rewind": args.rewind,
