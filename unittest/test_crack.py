@@ -211,6 +211,39 @@ def test_kgd_confined(tmp):
     assert h[-1]["L"] <= 0.5 * (x.max() + 4.0) < 0.5 * (x.max() - x.min())
 
 
+def test_kgd_with_the_calibrated_beams(tmp):
+    """kgd --pot: the path and the rest of the lattice with the beams of the set calibrated to
+    the paper's rock, the vertices with its E' (1.6) and K_Ic (7.95e-3, crack.LATTICES). It
+    grows in stick-slip as the paper's constants do: the toughness it propagates against lies
+    above the initiation toughness of a pre-cut tip and below twice it (measured 1.59 x on
+    seed 1), and the late half of the run is within the stick-slip's 30 % of the K vertex with
+    that toughness (measured -0.03 % / -1.4 % at 8 bonds per wing)."""
+    import json
+    import subprocess
+    from hfrac.run import clean_env
+    p = subprocess.run([sys.executable, os.path.join(TOP, "examples", "crack", "crack.py"), "kgd",
+                        "--a", "4", "--width", "80", "--steps", "20", "--pot",
+                        "huang2013_calibrated", "--out", str(tmp)], capture_output=True, text=True,
+                       timeout=300, env=clean_env())
+    assert p.returncode == 0, p.stdout[-1500:] + p.stderr[-1500:]
+    r = json.load(open(tmp / "crack.json"))
+    lat = crack.LATTICES["huang2013_calibrated"]
+    assert r["pot"] == "huang2013_calibrated" and r["E"] == lat["E"] and r["K_Ic"] == lat["K_Ic"]
+    assert r["K_m"] > 4
+    h = r["history"]
+    assert h[-1]["broken"] >= 10 and h[-1]["L"] > 1.5 * 4.0
+    assert 1.0 * lat["K_Ic"] < r["K_prop"] < 2.0 * lat["K_Ic"]
+    assert abs(r["L_error_mean_Kprop"]) < 0.3 and abs(r["p_error_mean_Kprop"]) < 0.3
+
+
+def test_kgd_pot_needs_a_lattice_with_measured_constants(capsys):
+    # huang2013_E1.6 is a potential file, but its E' and K_Ic are not in crack.LATTICES
+    with pytest.raises(SystemExit):
+        crack.main(["kgd", "--pot", "huang2013_E1.6"])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert "kgd --pot needs the lattice's E', nu and K_Ic (crack.LATTICES)" in err[-1]
+
+
 @pytest.mark.parametrize("bad", ["-1e-3", "0.2", "nan"])
 def test_kgd_confine_rejects_a_bad_stress(bad, capsys):
     # a negative stress would be silently ignored, one of 0.1 E' or more compresses the sample

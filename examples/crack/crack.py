@@ -319,7 +319,7 @@ def wing(tip, xs, gap=1.0):
 
 
 def kgd(a0, width, seed, out, K_Ic, steps=40, K_m=None, lam=1e-8, force="cell", uniform=False,
-        matrix_flow="no", cav="0", confine=0.0, tension=False):
+        matrix_flow="no", cav="0", confine=0.0, tension=False, pot="huang2013"):
     """A crack cut to half-length a0, guided along y = centre (only the beams that cross it can
     break, with the paper's constants), fed at a constant rate at its centre, impermeable
     matrix, no confinement (confine > 0: a biaxial stress, reached before the injection; the
@@ -333,27 +333,29 @@ def kgd(a0, width, seed, out, K_Ic, steps=40, K_m=None, lam=1e-8, force="cell", 
     K_m 50, and nothing broke)."""
     out = os.path.abspath(out)
     os.makedirs(out, exist_ok=True)
+    # the lattice's E' and nu (of pot: its beams were set by use_potential)
+    E, nu = LATTICES[pot]["E"], LATTICES[pot]["nu"]
     data, cuts, xy0, bond = cracked_packing(out, width, a0, seed, guided=True)
     # grown to about 0.3 of the half-width at the end
     lmax = 0.3 * 0.5 * width
     dt = 1.0
     Kp = 4.0 * math.sqrt(2.0 / math.pi) * K_Ic
     # the rate at which the K vertex reaches lmax at the end
-    q_K = 2.0 * math.sqrt(math.pi) * K_Ic * lmax ** 1.5 / E_LATTICE / (steps * dt)
+    q_K = 2.0 * math.sqrt(math.pi) * K_Ic * lmax ** 1.5 / E / (steps * dt)
     if K_m is None:
         km = lam * 1e-10
         q = q_K
     else:
-        P = (Kp / K_m) ** 4 / E_LATTICE ** 3    # mu' Q0
+        P = (Kp / K_m) ** 4 / E ** 3    # mu' Q0
         # the higher rate of the two vertices: the shorter vertex reaches lmax
-        q = max(m_vertex_rate(lmax, steps * dt, E_LATTICE, P), q_K)
+        q = max(m_vertex_rate(lmax, steps * dt, E, P), q_K)
         km = lam * P / q / 12.0
     mu = 12.0 * km / lam
     bc = path_coeff(seed, uniform, tension)
     # confine: a biaxial stress of about this (compression positive), from the strain that
     # gives it in the lattice (E' and nu of examples/uniaxial); the stress reached is measured
     # (confine.txt) and taken off the crack's pressure: the net pressure of the vertices
-    conf = confine * (1.0 - NU_LATTICE) / E_LATTICE
+    conf = confine * (1.0 - nu) / E
     wall, _ = run_lmp(out, data, width, {
         "q": q, "dt": dt, "steps": steps - 1, "force": force, "lam": lam,
         "km": km, "por": 0.1, "bc1": UNBREAKABLE.format(seed=seed), "bc2": bc,
@@ -377,8 +379,8 @@ def kgd(a0, width, seed, out, K_Ic, steps=40, K_m=None, lam=1e-8, force="cell", 
         xr = done[:, 4] - c if len(done) else np.array([])
         lr, ll = wing(tip_r, xr[xr > 0]), wing(tip_l, -xr[xr < 0])
         L = 0.5 * (lr + ll)
-        Lk, w0k, pk = k_vertex(tk, E_LATTICE, K_Ic, q)
-        Lm, w0m, pm = m_vertex(tk, E_LATTICE, mu, q)
+        Lk, w0k, pk = k_vertex(tk, E, K_Ic, q)
+        Lm, w0m, pm = m_vertex(tk, E, mu, q)
         hist.append({"t": float(tk), "L": float(L), "p": float(p[k]), "L_K": Lk, "p_K": pk,
                      "w0_K": w0k, "L_M": Lm, "p_M": pm, "w0_M": w0m, "broken": int(st[k, 5]),
                      "leak_fraction": float(matrix_stored[k] / max(inj[k], 1e-300))})
@@ -401,7 +403,7 @@ def kgd(a0, width, seed, out, K_Ic, steps=40, K_m=None, lam=1e-8, force="cell", 
     eLp, epp = [], []
     if K_prop:
         for h in late:
-            Lk, _, pk = k_vertex(h["t"], E_LATTICE, K_prop, q)
+            Lk, _, pk = k_vertex(h["t"], E, K_prop, q)
             eLp.append(h["L"] / Lk - 1)
             epp.append(h["p"] / pk - 1)
     # L ~ t^alpha over the late phase (2/3 at the vertex)
@@ -411,14 +413,15 @@ def kgd(a0, width, seed, out, K_Ic, steps=40, K_m=None, lam=1e-8, force="cell", 
     eLm = [h["L"] / h["L_M"] - 1 for h in late]
     epm = [h["p"] / h["p_M"] - 1 for h in late]
     res = {"case": "kgd", "regime": "toughness" if K_m is None else f"K_m {K_m}", "a0": a0,
+           "pot": pot,
            "uniform_path": uniform, "tension_path": tension,
            "matrix": matrix_flow, "cavitation": cav,
            "confine": confine, "confining_stress_yy": float(s_yy),
            "confining_stress_xx": float(s_xx),
-           "t_om": E_LATTICE ** 2 * mu / s_yy ** 3 if s_yy > 0 else None,
+           "t_om": E ** 2 * mu / s_yy ** 3 if s_yy > 0 else None,
            "width": width, "seed": seed,
-           "K_Ic": K_Ic, "E": E_LATTICE, "Q0": q, "mu_prime": mu,
-           "K_m": Kp * (E_LATTICE ** 3 * mu * q) ** -0.25,
+           "K_Ic": K_Ic, "E": E, "Q0": q, "mu_prime": mu,
+           "K_m": Kp * (E ** 3 * mu * q) ** -0.25,
            "L_error_mean_M": float(np.mean(eLm)) if eLm else None,
            "p_error_mean_M": float(np.mean(epm)) if epm else None,
            "bonds_per_half_length_end": hist[-1]["L"] / bond,
@@ -445,7 +448,7 @@ def kgd(a0, width, seed, out, K_Ic, steps=40, K_m=None, lam=1e-8, force="cell", 
         ax[0].plot(tt, [h["L"] for h in hist], "o", ms=3, label="lattice")
         ax[0].plot(tt, [h["L_K"] for h in hist], "k-", label="K vertex, K_Ic")
         if K_prop:
-            kp = [k_vertex(x, E_LATTICE, K_prop, q) for x in tt]
+            kp = [k_vertex(x, E, K_prop, q) for x in tt]
             ax[0].plot(tt, [v[0] for v in kp], "k--", label="K vertex, K_prop")
             ax[1].plot(tt, [v[2] for v in kp], "k--", label="K vertex, K_prop")
         ax[0].set_xlabel("t")
@@ -489,15 +492,19 @@ def main(argv=None):
     ap.add_argument("--Km", type=float, default=None,
                     help="kgd: the dimensionless toughness (default: the toughness regime, about 5)")
     ap.add_argument("--pot", default=None,
-                    help="toughness: the beams of potentials/POT.hfrac (default the paper's constants)")
+                    help="toughness, kgd: the beams of potentials/POT.hfrac (default the paper's "
+                         "constants; kgd: one of crack.LATTICES)")
     ap.add_argument("--out", default="crack_out")
     a = ap.parse_args(argv)
     if not 0.0 <= a.confine < 0.1 * E_LATTICE:
         ap.error(f"--confine must be >= 0 and below 0.1 E' = {0.1 * E_LATTICE:g} (a strain of "
                  f"7.6 %), not {a.confine:g}")
     if a.pot:
-        if a.case != "toughness" or a.uniform:
-            ap.error("--pot is for the toughness case without --uniform")
+        if a.case == "sneddon" or a.uniform:
+            ap.error("--pot is for the toughness and kgd cases without --uniform")
+        if a.case == "kgd" and a.pot not in LATTICES:
+            ap.error(f"kgd --pot needs the lattice's E', nu and K_Ic (crack.LATTICES): one of "
+                     f"{', '.join(sorted(LATTICES))}, not {a.pot}")
         use_potential(a.pot)
     if a.tension and (a.case == "sneddon" or a.pot):
         ap.error("--tension is for the toughness and kgd cases without --pot")
@@ -510,9 +517,11 @@ def main(argv=None):
                         a.tension)
     else:
         width = a.width or 40 * a.a[0]
-        K = a.K or (K_IC_TENSION if a.tension else K_IC_UNIFORM if a.uniform else K_IC_GUIDED)
+        K = a.K or (LATTICES[a.pot]["K_Ic"] if a.pot else K_IC_TENSION if a.tension
+                    else K_IC_UNIFORM if a.uniform else K_IC_GUIDED)
         res = kgd(a.a[0], width, a.seed, a.out, K, a.steps, a.Km, force=a.force, uniform=a.uniform,
-                  matrix_flow=a.matrix, cav=a.cav, confine=a.confine, tension=a.tension)
+                  matrix_flow=a.matrix, cav=a.cav, confine=a.confine, tension=a.tension,
+                  pot=a.pot or "huang2013")
     print(json.dumps({k: v for k, v in res.items() if k != "cases"}, indent=1))
     print(f"{time.perf_counter() - t:.1f} s -> {a.out}")
 
