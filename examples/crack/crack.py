@@ -321,7 +321,7 @@ def wing(tip, xs, gap=1.0):
 def kgd(a0, width, seed, out, K_Ic, steps=40, K_m=None, lam=1e-8, force="cell", uniform=False,
         matrix_flow="no", cav="0", confine=0.0, tension=False, pot="huang2013"):
     """A crack cut to half-length a0, guided along y = centre (only the beams that cross it can
-    break, with the paper's constants), fed at a constant rate at its centre, impermeable
+    break, with the paper's constants, or those of pot: crack.LATTICES), fed at a constant rate at its centre, impermeable
     matrix, no confinement (confine > 0: a biaxial stress, reached before the injection; the
     vertices take the net pressure); half-length (from the broken beams, mean of the two wings), inlet
     opening and pressure against time, against the K vertex with the toughness K_Ic measured

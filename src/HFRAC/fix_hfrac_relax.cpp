@@ -351,6 +351,7 @@ void FixHFRACRelax::setup(int vflag)
 void FixHFRACRelax::post_force(int vflag)
 {
   step_breaks = step_relax = step_iter = step_linear = step_factor = step_couple = 0;
+  halted = false;    // also where a rewound step returns before its removals
   step_lambda = 1.0;
   if (pending) {    // the beams that the last step's load overloaded break now, at that load
     pending = false;
