@@ -198,3 +198,21 @@ def test_which_rule_ended_the_run():
     assert horizontal.ended(row(Y - 5.0, Y - 1.0)) == "steps"
     assert horizontal.ended(row(Y + 0.1, 0.0), stopped="ERROR: ...") == "error"
     assert set(horizontal.ENDS) == {"error", "stop height", "off the cracks", "steps"}
+
+
+def test_the_calibrated_beams_at_a_rocks_strength_leave_the_axis_whole(tmp_path):
+    # --pot huang2013_calibrated --E0 10 (README, The calibrated beams at a rock's strength):
+    # the vertical stress 1.28e-2 is 0.58 of that set's compressive strength, so the pillars
+    # between the perforations are not crushed (no beam breaks at a negative strain), and a
+    # crack grows from a perforation before the wellbore pressure lifts the rock off the axis:
+    # few breaks below the perforations' tips (measured 0-4 % on seeds 1-7, against 15-64 %
+    # with the paper's constants at 60 GPa) and the fed cracks reach the stop height
+    out = str(tmp_path)
+    wall, par = horizontal.run(out, 3, E0=10e9, pot="huang2013_calibrated")
+    assert par["syy"] == pytest.approx(80e6 / (10e9 / 1.6), rel=1e-9)
+    br = fracture.read_breaks(os.path.join(out, "breaks.txt"))
+    assert len(br) > 20
+    assert np.all(br[:, 6] >= 0.0)
+    assert np.mean(br[:, 5] < horizontal.HP) < 0.1
+    st = fracture.read_steps(os.path.join(out, "steps.txt"))
+    assert horizontal.ended(st[st[:, 0] > 0]) == "stop height"
