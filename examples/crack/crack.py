@@ -496,15 +496,16 @@ def main(argv=None):
                          "constants; kgd: one of crack.LATTICES)")
     ap.add_argument("--out", default="crack_out")
     a = ap.parse_args(argv)
-    if not 0.0 <= a.confine < 0.1 * E_LATTICE:
-        ap.error(f"--confine must be >= 0 and below 0.1 E' = {0.1 * E_LATTICE:g} (a strain of "
-                 f"7.6 %), not {a.confine:g}")
+    if a.pot and a.case == "kgd" and a.pot not in LATTICES:
+        ap.error(f"kgd --pot needs the lattice's E', nu and K_Ic (crack.LATTICES): one of "
+                 f"{', '.join(sorted(LATTICES))}, not {a.pot}")
+    lat = LATTICES[a.pot if a.pot in LATTICES else "huang2013"]
+    if not 0.0 <= a.confine < 0.1 * lat["E"]:
+        ap.error(f"--confine must be >= 0 and below 0.1 E' = {0.1 * lat['E']:g} (a strain of "
+                 f"{10 * (1 - lat['nu']):.1f} %), not {a.confine:g}")
     if a.pot:
         if a.case == "sneddon" or a.uniform:
             ap.error("--pot is for the toughness and kgd cases without --uniform")
-        if a.case == "kgd" and a.pot not in LATTICES:
-            ap.error(f"kgd --pot needs the lattice's E', nu and K_Ic (crack.LATTICES): one of "
-                     f"{', '.join(sorted(LATTICES))}, not {a.pot}")
         use_potential(a.pot)
     if a.tension and (a.case == "sneddon" or a.pot):
         ap.error("--tension is for the toughness and kgd cases without --pot")
