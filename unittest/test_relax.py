@@ -204,6 +204,28 @@ def test_tension_example_fails_by_a_transverse_crack(tension):
     assert abs(slope) < math.tan(math.radians(30))    # roughly perpendicular to the load
 
 
+def test_a_stale_matrix_is_assembled_anew_before_damping(tmp_path):
+    """Compression with tethered loose pieces, packing and beam seed 5 (examples/uniaxial, about
+    80 s): in load step 45, after a break, two Newton steps of the matrix of an earlier state cut
+    the residual 18-fold each (so it was not assembled again), and the third step of that matrix
+    (length 11, cut to 0.2 bond lengths) and every damped step of it raised the residual: the
+    relaxation stopped at 3.6e-5 > tol 1e-6 and the run ended there. With the matrix assembled
+    at the state after such a step (doc: fix hfrac/relax, Newton), one step takes it to 7.6e-8,
+    and every relaxation of the 46 load steps reaches tol (the run stops at the first one that
+    does not: unconverged continue)."""
+    out = tmp_path / "c5"
+    p = subprocess.run([sys.executable, os.path.join(UNIAXIAL, "run.py"), "--mode", "compression",
+                        "--seed", "5", "--packing-seed", "5", "--hold", "tether 0.001",
+                        "--loose", "1.0", "--steps", "46", "--no-plots", "--out", str(out)],
+                       capture_output=True, text=True, timeout=900, env=clean_env())
+    assert p.returncode == 0, p.stdout[-2000:] + p.stderr[-2000:]
+    s = np.loadtxt(out / "stress_strain.csv", delimiter=",", skiprows=1, ndmin=2)
+    assert s[-1, 0] == 46                  # not ended by a relaxation above tol
+    assert (s[:, 7] <= 1e-6).all()         # every step's last relaxation at tol
+    assert s[:, 4].max() > 1000            # past the avalanche of the peak, into the crushing
+    log = open(out / "log.lammps").read()
+    assert "0 relaxations stopped above tol" in log
+
 def test_halt_ends_an_avalanche_at_the_first_state_past_the_drop(tmp):
     """in.uniaxial with midstop yes (fix hfrac/relax halt on the top band's load): tension of a
     small sample fails in one load step's avalanche, and the run ends within it, at the first

@@ -233,25 +233,30 @@ def test_a_sealed_well_is_reported():
     assert vertical.sealed_well(res(0.0, 0.0, 0.0)) is None
 
 
-def test_creeping_newton_steps_give_way_to_damped_ones(tmp_path):
+def test_a_relaxation_that_crept_converges_with_a_new_matrix(tmp_path):
     """A decade below the scene's K_m (vertical.py --Km 0.1), the low-viscosity case on the
     60 x 60 packing seed 7: in step 7, after 74 breaks, a relaxation's Newton steps crept at
     residual 0.53, each lower by 0.01-0.3 % (the disc of the largest residual held by 2 beams
-    under a pressure force of 2.45 f_ref) and the run stopped at maxiter 50; with maxiter 1000
-    it needed 259 iterations. After 3 such steps in a row damped steps judged by the potential
-    are taken (doc: fix hfrac/relax, Newton): 81 iterations. With maxiter 150 the run goes
-    through step 7, every relaxation at its tolerance (else it stops), damped steps taken, and
-    the fluid balances. The path is that of loose wall (the scene's default was then): with
-    loose open the run reaches its stop radius at step 5, before the relaxation that crept."""
+    under a pressure force of 2.45 f_ref), and the run stopped at maxiter 50; with the damped
+    steps after creeping steps (doc: fix hfrac/relax, Creeping steps) it needed 81 iterations.
+    The creeping began after a step of the matrix of an earlier state that no halving made lower
+    had sent the relaxation into damped steps judged by the potential. With that matrix assembled
+    anew at the state instead (doc: fix hfrac/relax, Newton) the relaxation does not creep: at
+    maxiter 50 the run goes through step 7, every relaxation at its tolerance (else it stops),
+    no damped step taken, and the fluid balances. The path is that of loose wall (the scene's
+    default was then): with loose open the run reaches its stop radius at step 5."""
     out = os.path.join(str(tmp_path), "creep")
-    vertical.run_case(out, "lowvisc", 60.0, 7, steps=7, extra={"maxiter": 150, "loose": "wall"},
+    vertical.run_case(out, "lowvisc", 60.0, 7, steps=7, extra={"maxiter": 50, "loose": "wall"},
                       K_m_high=0.1)
     st = fracture.read_steps(os.path.join(out, "steps.txt"))
     assert st[-1, 0] == pytest.approx(7 * 0.5)
     assert st[-1, 5] > 136    # the 136 beams of step 6, and step 7's avalanche
     with open(os.path.join(out, "log.lammps")) as f:
         log = f.read()
-    assert int(re.findall(r"(\d+) damped Newton steps", log)[-1]) > 0
+    m = re.findall(r"(\d+) damped Newton steps \((\d+) times after creeping Newton steps\), "
+                   r"(\d+) steps of an earlier matrix retried with a new one, "
+                   r"(\d+) relaxations stopped above tol", log)[-1]
+    assert m == ("0", "0", m[2], "0") and int(m[2]) >= 1, m
     inj, stored, frac = st[:, 2], st[:, 3], st[:, 4]
     assert np.max(np.abs(inj - stored - frac)) <= 1e-9 * inj.max()
 

@@ -95,8 +95,8 @@ FixHFRACRelax::FixHFRACRelax(LAMMPS *_lmp, int narg, char **arg) :
     have_incr(false), natoms_prev(0), pending(false), end_tau(2.0), last_tau(0.0), step_lambda(1.0),
     nbroken(0), step_breaks(0), step_relax(0), step_iter(0), step_linear(0), step_factor(0),
     last_iter(0), step_couple(0), last_residual(0.0), worst_tag(0), nloose(0), graph_built(false),
-    stalled(false), ndamped(0), norm2(0.0), unbalanced(false), nunbalanced(0), sym_groupbit(0),
-    sym_dir(0)
+    stalled(false), ndamped(0), ncreeping(0), nstale(0), norm2(0.0), unbalanced(false),
+    nunbalanced(0), sym_groupbit(0), sym_dir(0)
 {
   method = NEWTON;
   tether = 0.0;
@@ -986,8 +986,10 @@ int FixHFRACRelax::relax_newton()
   // its rate, a Newton step lowering |F|^2 and a damped one lowering Pi in turn, 400
   // iterations at residual 0.8)
   bool energy_mode = false;
-  int ncreep = 0;    // Newton steps in a row that lowered the residual by less than 1 - CREEP
+  int ncreep = 0;        // Newton steps in a row that lowered the residual by less than 1 - CREEP
+  bool exact = false;    // the next assembly fills K from the present elements (the tangent)
   for (; it < maxiter && resid > tol; it++) {
+    const bool assembled = assemble;    // K is assembled at this iteration's state
     // residual forces and torques, and the stiffness elements, on rank 0
     res_loc.clear();
     for (int i = 0; i < atom->nlocal; i++)    // atoms may have migrated: nlocal is not constant
@@ -1039,7 +1041,7 @@ int FixHFRACRelax::relax_newton()
         bool filled = false;
         if (solver->have_pattern && solver->have_factor &&
             solver->follow(TRACK * beam->mean_kn())) {
-          if (nslow > 1)
+          if (nslow > 1 || exact)
             filled = solver->fill(nmobile, elems, nel, reg);
           else
             filled = solver->k_held =
@@ -1101,6 +1103,19 @@ int FixHFRACRelax::relax_newton()
     int accepted = creeping
         ? 0
         : line_search(duvec, resid, fdu > 0.0 ? NHALF : NHALF_ASCENT, assemble, energy_mode);
+    // A Newton step of a matrix assembled at an earlier state that finds no decrease: the
+    // tangent is assembled here and the step tried again before any damping. Measured on the
+    // compression test (examples/uniaxial, seed 5, tethered, step 45): after two steps that
+    // each cut the residual 18-fold without an assembly, the stale matrix's step (length 11,
+    // along a mode of a disc held by one beam that the matrix no longer had) and every damped
+    // step of that matrix raised the residual, and the relaxation stopped at 3.6e-5 > tol.
+    if (!accepted && !creeping && !assembled) {
+      nstale++;
+      assemble = 1;
+      exact = true;
+      continue;
+    }
+    if (creeping) ncreeping++;
     bool damped_step = false;
     for (double mu = MU0; !accepted && mu <= MU_MAX; mu *= 10.0) {
       int ok = 0;
@@ -1714,15 +1729,16 @@ void FixHFRACRelax::post_run()
                    nbroken, ntiming[T_FORCE], timing[T_FORCE], ntiming[T_ASSEMBLE],
                    timing[T_ASSEMBLE], timing[T_SOLVE], run_linear, run_factor, ntiming[T_UPDATE],
                    timing[T_UPDATE]);
-  if (comm->me == 0 && (nloose || ndamped || nunbalanced))
+  if (comm->me == 0 && (nloose || ndamped || nunbalanced || nstale))
     utils::logmesg(lmp,
                    "fix hfrac/relax: {} discs in loose pieces ({} where they came loose), {} "
-                   "damped Newton steps, {} relaxations stopped above tol\n",
+                   "damped Newton steps ({} times after creeping Newton steps), {} steps of an "
+                   "earlier matrix retried with a new one, {} relaxations stopped above tol\n",
                    nloose,
                    tether > 0.0     ? "tethered"
                        : loose_free ? "held, without contacts,"
                                     : "held",
-                   ndamped, nunbalanced);
+                   ndamped, ncreeping, nstale, nunbalanced);
   if (comm->me == 0 && ntiming[T_REBREAK])
     utils::logmesg(lmp,
                    "fix hfrac/relax: {} removals with their relaxations took {:.4f} s ({:.4g} ms "
@@ -1734,7 +1750,7 @@ void FixHFRACRelax::post_run()
     ntiming[k] = 0;
   }
   run_linear = run_factor = 0;
-  ndamped = nunbalanced = 0;
+  ndamped = nunbalanced = ncreeping = nstale = 0;
 }
 
 double FixHFRACRelax::compute_scalar()

@@ -142,6 +142,8 @@ class FixHFRACRelax : public Fix, public HFRAC_NS::Relaxer {
   std::vector<double> fint;     // and its internal forces and torques (x, y, z per local atom)
   bool stalled;                 // the last relaxation found no step that lowers the residual
   bigint ndamped;               // damped (Levenberg-Marquardt) Newton steps in this run
+  bigint ncreeping;             // iterations that took the damped steps first after creeping steps
+  bigint nstale;                // steps of an earlier matrix that found no decrease: assembled anew
   double norm2;                 // sum of squares of the scaled residual, set by residual()
   int unconverged_error;        // a relaxation above tol stops the run (else: warning, no breaks)
   bool unbalanced;              // the last relaxation ended above tol
