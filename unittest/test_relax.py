@@ -226,6 +226,7 @@ def test_a_stale_matrix_is_assembled_anew_before_damping(tmp_path):
     log = open(out / "log.lammps").read()
     assert "0 relaxations stopped above tol" in log
 
+
 def test_halt_ends_an_avalanche_at_the_first_state_past_the_drop(tmp):
     """in.uniaxial with midstop yes (fix hfrac/relax halt on the top band's load): tension of a
     small sample fails in one load step's avalanche, and the run ends within it, at the first

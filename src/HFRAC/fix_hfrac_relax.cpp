@@ -1107,8 +1107,8 @@ int FixHFRACRelax::relax_newton()
     // tangent is assembled here and the step tried again before any damping. Measured on the
     // compression test (examples/uniaxial, seed 5, tethered, step 45): after two steps that
     // each cut the residual 18-fold without an assembly, the stale matrix's step (length 11,
-    // along a mode of a disc held by one beam that the matrix no longer had) and every damped
-    // step of that matrix raised the residual, and the relaxation stopped at 3.6e-5 > tol.
+    // cut to a fifth of a bond) and every damped step of that matrix raised the residual, and
+    // the relaxation stopped at 3.6e-5 > tol; assembled anew, one step took it to 7.6e-8.
     if (!accepted && !creeping && !assembled) {
       nstale++;
       assemble = 1;
