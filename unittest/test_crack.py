@@ -277,3 +277,24 @@ def test_matrix_no_solves_the_fractures_alone(tmp):
         p, p0 = rows[key][1:, 2], rows["yes", 1][1:, 2]
         assert np.abs(p - p0).max() < 1e-5 * np.abs(p0).max()    # measured 1.3e-7
     assert np.abs(rows["no", 2][1:, 2] - rows["no", 1][1:, 2]).max() < 1e-9 * np.abs(p0).max()
+
+
+def test_a_node_at_the_floor_does_not_hold_the_coupling_back(tmp):
+    """KGD with the calibrated beams at K_m 0.3 under a confinement of 0.01 (120 x 120, the rate
+    of 30 steps; its first 2, about 3 minutes beside another run): the closed, confined cut's pressures are small
+    (2.5e-5), and a node at the cavitation floor, left at -3.6e-10 by its pin's leak at every
+    solve, was taken for a change of 1.4e-5 of them, above couple tol 1e-6, while the merit was
+    at rounding: the coupling of step 1 cycled through its 6 cuts and stopped. The change is now
+    that of the pressures as the next iterate takes them, on the floor (doc: fix hfrac/flow,
+    Coupling), and the steps converge."""
+    import subprocess
+    from hfrac.run import clean_env
+    p = subprocess.run([sys.executable, os.path.join(TOP, "examples", "crack", "crack.py"), "kgd",
+                        "--a", "5", "--width", "120", "--steps", "30", "--run-steps", "2",
+                        "--Km", "0.3", "--pot", "huang2013_calibrated", "--confine", "0.01",
+                        "--out", str(tmp)], capture_output=True, text=True, timeout=600,
+                       env=clean_env())
+    assert p.returncode == 0, p.stdout[-1500:] + p.stderr[-1500:]
+    import numpy as np
+    st = np.loadtxt(tmp / "steps.txt", ndmin=2)
+    assert st[:, 0].max() == pytest.approx(2 * st[st[:, 0] > 0, 0].min())    # both steps ran

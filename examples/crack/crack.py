@@ -319,7 +319,7 @@ def wing(tip, xs, gap=1.0):
 
 
 def kgd(a0, width, seed, out, K_Ic, steps=40, K_m=None, lam=1e-8, force="cell", uniform=False,
-        matrix_flow="no", cav="0", confine=0.0, tension=False, pot="huang2013"):
+        matrix_flow="no", cav="0", confine=0.0, tension=False, pot="huang2013", run_steps=None):
     """A crack cut to half-length a0, guided along y = centre (only the beams that cross it can
     break, with the paper's constants, or those of pot: crack.LATTICES), fed at a constant rate at its centre, impermeable
     matrix, no confinement (confine > 0: a biaxial stress, reached before the injection; the
@@ -357,7 +357,7 @@ def kgd(a0, width, seed, out, K_Ic, steps=40, K_m=None, lam=1e-8, force="cell", 
     # (confine.txt) and taken off the crack's pressure: the net pressure of the vertices
     conf = confine * (1.0 - nu) / E
     wall, _ = run_lmp(out, data, width, {
-        "q": q, "dt": dt, "steps": steps - 1, "force": force, "lam": lam,
+        "q": q, "dt": dt, "steps": (run_steps or steps) - 1, "force": force, "lam": lam,
         "km": km, "por": 0.1, "bc1": UNBREAKABLE.format(seed=seed), "bc2": bc,
         "maxiter": 100, "couple": 1e-6, "matrix": matrix_flow, "cav": cav, "conf": conf})
     s_yy = s_xx = 0.0
@@ -368,6 +368,8 @@ def kgd(a0, width, seed, out, K_Ic, steps=40, K_m=None, lam=1e-8, force="cell", 
     _, keep = np.unique(st[::-1, 0], return_index=True)
     st = st[::-1][keep]
     st = st[st[:, 0] > 0]
+    if run_steps:    # the first run_steps steps of the case only (a test): its rows, unmeasured
+        return {"steps": st.tolist(), "wall_s": wall}
     br = np.loadtxt(os.path.join(out, "breaks.txt"), comments="#", ndmin=2)
     t, p, inj, matrix_stored = st[:, 0], st[:, 1] - s_yy, st[:, 2], st[:, 3]
     c = 0.5 * width
@@ -489,6 +491,9 @@ def main(argv=None):
     ap.add_argument("--confine", type=float, default=0.0,
                     help="kgd: a biaxial confining stress (compression positive; the vertices "
                          "then take the net pressure)")
+    ap.add_argument("--run-steps", type=int, default=None,
+                    help="kgd: run the first N of --steps only (the rate is --steps'), and write "
+                         "their rows unmeasured (a test)")
     ap.add_argument("--Km", type=float, default=None,
                     help="kgd: the dimensionless toughness (default: the toughness regime, about 5)")
     ap.add_argument("--pot", default=None,
@@ -522,7 +527,7 @@ def main(argv=None):
                     else K_IC_UNIFORM if a.uniform else K_IC_GUIDED)
         res = kgd(a.a[0], width, a.seed, a.out, K, a.steps, a.Km, force=a.force, uniform=a.uniform,
                   matrix_flow=a.matrix, cav=a.cav, confine=a.confine, tension=a.tension,
-                  pot=a.pot or "huang2013")
+                  pot=a.pot or "huang2013", run_steps=a.run_steps)
     print(json.dumps({k: v for k, v in res.items() if k != "cases"}, indent=1))
     print(f"{time.perf_counter() - t:.1f} s -> {a.out}")
 

@@ -1188,10 +1188,13 @@ bool FixHFRACFlow::relaxed(int k)
   double pscale = 0.0, dp = 0.0, bscale = 0.0, db = 0.0;
   for (int n = 0; n < nnodes; n++) {
     pscale = std::max(pscale, std::fabs(p[n]));
-    // damped, the change of the pressures as the next iterate takes them (on the floor): a
-    // node held at the floor is left below it by its pin's leak (about 1e-8 of the pressures),
-    // which the damping's factor below would make look large
-    const double pn = damp_used > 0.0 && cavitation ? std::max(p[n], p_cav) : p[n];
+    // the change of the pressures as the next iterate takes them (on the floor): a node held
+    // at the floor is left below it by its pin's leak, about 1e-8 of the pressures, which the
+    // damping's factor below would make look large; and in a closed, confined crack, whose
+    // pressures are small, 1.4e-5 of them (examples/crack, the calibrated beams at K_m 0.3
+    // under 0.01: taken for a change in undamped solves, it never fell below couple tol 1e-6
+    // and the coupling of step 1 failed after its 6 cuts with the merit at rounding)
+    const double pn = cavitation ? std::max(p[n], p_cav) : p[n];
     dp = std::max(dp, std::fabs(pn - p_prev[n]));
   }
   pscale = std::max(pscale, fixed_pressure_max());
