@@ -281,8 +281,8 @@ def test_matrix_no_solves_the_fractures_alone(tmp):
 
 def test_a_node_at_the_floor_does_not_hold_the_coupling_back(tmp):
     """KGD with the calibrated beams at K_m 0.3 under a confinement of 0.01 (120 x 120, the rate
-    of 30 steps; its first 2, about 3 minutes beside another run): the closed, confined cut's pressures are small
-    (2.5e-5), and a node at the cavitation floor, left at -3.6e-10 by its pin's leak at every
+    of 30 steps; its first 2, about 3 minutes beside another run): the closed, confined cut's
+    pressures are small (2.5e-5), and a node at the cavitation floor, left at -3.6e-10 by its pin's leak at every
     solve, was taken for a change of 1.4e-5 of them, above couple tol 1e-6, while the merit was
     at rounding: the coupling of step 1 cycled through its 6 cuts and stopped. The change is now
     that of the pressures as the next iterate takes them, on the floor (doc: fix hfrac/flow,
@@ -298,3 +298,14 @@ def test_a_node_at_the_floor_does_not_hold_the_coupling_back(tmp):
     import numpy as np
     st = np.loadtxt(tmp / "steps.txt", ndmin=2)
     assert st[:, 0].max() == pytest.approx(2 * st[st[:, 0] > 0, 0].min())    # both steps ran
+
+
+def test_run_steps_out_of_range_is_refused():
+    import subprocess
+    from hfrac.run import clean_env
+    for argv in (["kgd", "--steps", "10", "--run-steps", "0"],
+                 ["kgd", "--steps", "10", "--run-steps", "11"], ["sneddon", "--run-steps", "2"]):
+        p = subprocess.run([sys.executable, os.path.join(TOP, "examples", "crack", "crack.py")]
+                           + argv, capture_output=True, text=True, timeout=60, env=clean_env())
+        assert p.returncode == 2
+        assert "--run-steps is for kgd and must lie in [1, --steps = " in p.stderr.splitlines()[-1]

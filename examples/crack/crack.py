@@ -492,8 +492,8 @@ def main(argv=None):
                     help="kgd: a biaxial confining stress (compression positive; the vertices "
                          "then take the net pressure)")
     ap.add_argument("--run-steps", type=int, default=None,
-                    help="kgd: run the first N of --steps only (the rate is --steps'), and write "
-                         "their rows unmeasured (a test)")
+                    help="kgd: run the first N of --steps only (the rate stays that of --steps), "
+                         "and write their rows unmeasured (a test)")
     ap.add_argument("--Km", type=float, default=None,
                     help="kgd: the dimensionless toughness (default: the toughness regime, about 5)")
     ap.add_argument("--pot", default=None,
@@ -512,6 +512,9 @@ def main(argv=None):
         if a.case == "sneddon" or a.uniform:
             ap.error("--pot is for the toughness and kgd cases without --uniform")
         use_potential(a.pot)
+    if a.run_steps is not None and (a.case != "kgd" or not 1 <= a.run_steps <= a.steps):
+        ap.error(f"--run-steps is for kgd and must lie in [1, --steps = {a.steps}], not "
+                 f"{a.run_steps}")
     if a.tension and (a.case == "sneddon" or a.pot):
         ap.error("--tension is for the toughness and kgd cases without --pot")
     t = time.perf_counter()
