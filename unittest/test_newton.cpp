@@ -7,6 +7,7 @@
 #include <Eigen/Dense>
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <random>
 #include <vector>
 
@@ -224,4 +225,90 @@ TEST(NewtonSolver, SolveOnTheReachMatchesTheFullSolve)
   EXPECT_FALSE(s.exact());
   ASSERT_TRUE(s.factor());
   EXPECT_TRUE(s.exact());
+}
+
+// the elements in a shuffled order (beams, contacts on the same pairs, tethers with tlo = thi)
+// come out of sort_elements in element_less order, with every value carried along; tags at or
+// above 2^31 take the comparison sort, with the same order
+TEST(NewtonSolver, SortElementsIsElementLessOrder)
+{
+  std::mt19937 rng(6);
+  Case c(7, 6, rng);
+  std::vector<double> all = c.elems;
+  const size_t nb = c.nel();
+  for (size_t k = 0; k < nb; k += 3) {    // a contact beside every third beam
+    all.insert(all.end(), &c.elems[ELEM * k], &c.elems[ELEM * k] + ELEM);
+    all[all.size() - ELEM + EL_KIND] = KIND_CONTACT;
+    all[all.size() - ELEM + EL_H] += 1.0;
+  }
+  for (int t = 2; t <= c.nx * c.ny; t += 5) {    // tethers
+    double el[ELEM] = {};
+    el[EL_A] = c.index[t];
+    el[EL_B] = -1;
+    el[EL_TLO] = el[EL_THI] = t;
+    el[EL_KIND] = KIND_TETHER;
+    el[EL_H] = t;
+    all.insert(all.end(), el, el + ELEM);
+  }
+  const size_t n = all.size() / ELEM;
+  std::vector<size_t> perm(n);
+  for (size_t k = 0; k < n; k++) perm[k] = k;
+  std::shuffle(perm.begin(), perm.end(), rng);
+  std::vector<double> shuffled(all.size());
+  for (size_t k = 0; k < n; k++)
+    std::copy(&all[ELEM * perm[k]], &all[ELEM * perm[k]] + ELEM, &shuffled[ELEM * k]);
+
+  std::vector<size_t> order(n);
+  for (size_t k = 0; k < n; k++) order[k] = k;
+  std::sort(order.begin(), order.end(), [&](size_t a, size_t b) {
+    return element_less(&shuffled[ELEM * a], &shuffled[ELEM * b]);
+  });
+  std::vector<double> ref(shuffled.size()), out;
+  for (size_t k = 0; k < n; k++)
+    std::copy(&shuffled[ELEM * order[k]], &shuffled[ELEM * order[k]] + ELEM, &ref[ELEM * k]);
+  sort_elements(shuffled, out);
+  EXPECT_EQ(out, ref);
+
+  for (size_t k = 0; k < n; k++) {    // tags past the packed keys' range
+    shuffled[ELEM * k + EL_TLO] += 3e9;
+    shuffled[ELEM * k + EL_THI] += 3e9;
+    ref[ELEM * k + EL_TLO] += 3e9;
+    ref[ELEM * k + EL_THI] += 3e9;
+  }
+  sort_elements(shuffled, out);
+  EXPECT_EQ(out, ref);
+}
+
+// fill() puts every element's blocks where the dense sum has them, the diagonal shift included:
+// exactly, since each entry is the same sum in the same order
+TEST(NewtonSolver, FillIsTheSumOfTheBlocks)
+{
+  std::mt19937 rng(7);
+  Case c(9, 7, rng);
+  NewtonSolver s;
+  load(s, c);
+  // the dense sum in fill's order: the elements in turn, then the shift
+  Eigen::MatrixXd ref = Eigen::MatrixXd::Zero(3 * c.nmobile, 3 * c.nmobile);
+  for (size_t k = 0; k < c.nel(); k++) {
+    const double *el = &c.elems[ELEM * k];
+    const int idx[2] = {(int) el[EL_A], (int) el[EL_B]};
+    for (int A = 0; A < 2; A++)
+      for (int B = 0; B < 2; B++)
+        if (idx[A] >= 0 && idx[B] >= 0)
+          for (int p = 0; p < 3; p++)
+            for (int q = 0; q < 3; q++)
+              ref(3 * idx[A] + p, 3 * idx[B] + q) += el[EL_H + 6 * (3 * A + p) + 3 * B + q];
+  }
+  ref.diagonal().array() += REG;
+  EXPECT_EQ((Eigen::MatrixXd(s.K) - ref).cwiseAbs().maxCoeff(), 0.0);
+  // an element outside the pattern is refused, and so is another size
+  std::vector<double> extra = c.elems;
+  double el[ELEM] = {};
+  el[EL_A] = c.index[2];
+  el[EL_B] = c.index[c.nx * c.ny];
+  el[EL_TLO] = 2;
+  el[EL_THI] = c.nx * c.ny;
+  extra.insert(extra.end(), el, el + ELEM);
+  EXPECT_FALSE(s.fill(c.nmobile, extra, extra.size() / ELEM, REG));
+  EXPECT_FALSE(s.fill(c.nmobile - 1, c.elems, c.nel(), REG));
 }

@@ -1019,15 +1019,8 @@ int FixHFRACRelax::relax_newton()
         // elements in key order, so that the sums and the factor updates do not depend on the
         // decomposition
         const size_t nel = gbuf.size() / ELEM;
-        std::vector<size_t> order(nel);
-        for (size_t k = 0; k < nel; k++) order[k] = k;
-        std::sort(order.begin(), order.end(), [&](size_t a, size_t b) {
-          return element_less(&gbuf[ELEM * a], &gbuf[ELEM * b]);
-        });
         std::vector<double> &elems = solver->elems;
-        elems.resize(gbuf.size());
-        for (size_t k = 0; k < nel; k++)
-          std::copy(&gbuf[ELEM * order[k]], &gbuf[ELEM * order[k]] + ELEM, &elems[ELEM * k]);
+        sort_elements(gbuf, elems);
         const double reg = REGULARISE * beam->mean_kn();
         // K is filled from the elements the factor holds when the factor could follow the new
         // ones: CG then converges in one iteration, and the Newton matrix differs from the

@@ -44,6 +44,38 @@ namespace HFRAC_NS {
     return a[EL_KIND] < b[EL_KIND];
   }
 
+  /* out = the elements of in (ELEM values each) in element_less order. The keys (tags below
+   2^31, kind below 4) are packed into one integer each and sorted with the element's index: the
+   comparisons then read no element (measured on the compression test, examples/uniaxial, perf:
+   2.1 % of the run instead of 3.6 % for the indices sorted by element_less). Keys are unique
+   (one element per pair and kind), so the order is that of element_less. */
+  inline void sort_elements(const std::vector<double> &in, std::vector<double> &out)
+  {
+    const size_t nel = in.size() / ELEM;
+    out.resize(in.size());
+    bool packable = true;
+    for (size_t k = 0; k < nel && packable; k++)
+      packable = in[ELEM * k + EL_TLO] >= 0.0 && in[ELEM * k + EL_TLO] < 2147483648.0 &&
+          in[ELEM * k + EL_THI] >= 0.0 && in[ELEM * k + EL_THI] < 2147483648.0 &&
+          in[ELEM * k + EL_KIND] >= 0.0 && in[ELEM * k + EL_KIND] < 4.0;
+    std::vector<std::pair<uint64_t, size_t>> keys(nel);
+    if (packable) {
+      for (size_t k = 0; k < nel; k++) {
+        const double *e = &in[ELEM * k];
+        keys[k] = {
+            ((uint64_t) e[EL_TLO] << 33) | ((uint64_t) e[EL_THI] << 2) | (uint64_t) e[EL_KIND], k};
+      }
+      std::sort(keys.begin(), keys.end());
+    } else {
+      for (size_t k = 0; k < nel; k++) keys[k] = {0, k};
+      std::sort(keys.begin(), keys.end(), [&](const auto &a, const auto &b) {
+        return element_less(&in[ELEM * a.second], &in[ELEM * b.second]);
+      });
+    }
+    for (size_t k = 0; k < nel; k++)
+      std::copy(&in[ELEM * keys[k].second], &in[ELEM * keys[k].second] + ELEM, &out[ELEM * k]);
+  }
+
   class NewtonSolver {
    public:
     using SpMat = Eigen::SparseMatrix<double>;
@@ -264,7 +296,7 @@ namespace HFRAC_NS {
         for (int B = 0; B < 2; B++) {
           if (idx[A] < 0 || idx[B] < 0) continue;
           const int col = 3 * idx[B];
-          const long pos = find(3 * idx[A], col);
+          const long pos = find_block(idx[A], idx[B]);
           if (pos < 0) return false;
           const long stride = outer[col + 1] - outer[col];
           for (int q = 0; q < 3; q++)
@@ -272,6 +304,27 @@ namespace HFRAC_NS {
               v[pos + q * stride + p] += sign * H[6 * (3 * A + p) + 3 * B + q];
         }
       return true;
+    }
+
+    /* position of entry (3 a, 3 b) in K's value array, -1 if not in the pattern: a search over
+     the node blocks of column 3 b (their first rows, every third entry), without branches in its
+     loop. With it and the diagonal's positions kept by build_pattern, fill took 6.6 % of the
+     compression test (examples/uniaxial, perf) instead of 7.4 %, the search over every entry of
+     the column having been half of it. */
+    long find_block(int a, int b) const
+    {
+      const int *outer = K.outerIndexPtr();
+      const int col = 3 * b, row = 3 * a;
+      const int *base = K.innerIndexPtr() + outer[col];
+      int first = 0, m = (outer[col + 1] - outer[col]) / 3;
+      while (m > 0) {
+        const int half = m >> 1;
+        const bool less = base[3 * (first + half)] < row;
+        first = less ? first + half + 1 : first;
+        m = less ? m - half - 1 : half;
+      }
+      if (3 * first >= outer[col + 1] - outer[col] || base[3 * first] != row) return -1;
+      return outer[col] + 3 * first;
     }
 
     // position of entry (row, col) in K's value array, -1 if not in the pattern
@@ -303,6 +356,8 @@ namespace HFRAC_NS {
       K.resize(3 * n, 3 * n);
       K.setFromTriplets(t.begin(), t.end());
       K.makeCompressed();
+      diag.resize(3 * n);
+      for (int r = 0; r < 3 * n; r++) diag[r] = find(r, r);
       ldlt.analyzePattern(K);
       have_pattern = true;
       have_factor = false;
@@ -312,18 +367,20 @@ namespace HFRAC_NS {
     bool fill(int n, const std::vector<double> &e, size_t nelem, double reg)
     {
       fresh = false;
+      if ((int) diag.size() != 3 * n) return false;    // another pattern's size
       double *v = K.valuePtr();
       std::fill(v, v + K.nonZeros(), 0.0);
       for (size_t k = 0; k < nelem; k++) {
         const double *el = &e[ELEM * k];
         if (!add((int) el[EL_A], (int) el[EL_B], el + EL_H, 1.0)) return false;
       }
-      for (int r = 0; r < 3 * n; r++) v[find(r, r)] += reg;
+      for (int r = 0; r < 3 * n; r++) v[diag[r]] += reg;
       return true;
     }
 
    private:
-    bool fresh = false;    // the factor is K's: factorised from it, K not filled since
+    std::vector<long> diag;    // positions of K's diagonal in its value array
+    bool fresh = false;        // the factor is K's: factorised from it, K not filled since
   };
 
 }    // namespace HFRAC_NS
