@@ -134,3 +134,41 @@ TEST(ModifiableLDLT, ReportsLossOfDefiniteness)
   EXPECT_TRUE(modify(f, lat.dofs(0), lat.blocks[0], -1.0));
   EXPECT_FALSE(modify(f, lat.dofs(0), 2.0 * lat.blocks[0], -1.0));
 }
+
+// an indefinite matrix (the lattice with elements taken out past zero, as a tangent with
+// negative curvature): negative_pivots counts its negative eigenvalues, and the solve with the
+// negative pivots made positive gives b . x > 0 for every b, where the plain solve does not
+TEST(ModifiableLDLT, SolveWithNegativePivotsMadePositiveDescends)
+{
+  std::mt19937 rng(4);
+  Lattice lat(6, 5, rng);
+  std::vector<Eigen::Triplet<double>> t;
+  for (int r = 0; r < 3 * lat.n; r++) t.emplace_back(r, r, 0.1);
+  for (size_t e = 0; e < lat.edges.size(); e++)
+    lat.add(t, e, lat.blocks[e], e % 7 == 3 ? -1.5 : 1.0);
+  SpMat K(3 * lat.n, 3 * lat.n);
+  K.setFromTriplets(t.begin(), t.end());
+  ModifiableLDLT f;
+  f.compute(K);
+  ASSERT_EQ(f.info(), Eigen::Success);
+  Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es{Eigen::MatrixXd(K)};
+  const int nneg = (es.eigenvalues().array() < 0.0).count();
+  ASSERT_GT(nneg, 0);
+  EXPECT_EQ(f.negative_pivots(), nneg);
+
+  int plain_ascends = 0;
+  std::normal_distribution<double> g;
+  for (int trial = 0; trial < 50; trial++) {
+    Eigen::VectorXd b(3 * lat.n);
+    for (int k = 0; k < b.size(); k++) b[k] = g(rng);
+    if (trial < 5) b = es.eigenvectors().col(trial % nneg);    // along negative curvature
+    const Eigen::VectorXd x = f.solve_abs(b);
+    EXPECT_GT(b.dot(x), 0.0);
+    if (b.dot(f.solve(b)) <= 0.0) plain_ascends++;
+  }
+  EXPECT_GT(plain_ascends, 0);
+  // the factor is left as it was: it still solves K
+  EXPECT_EQ(f.negative_pivots(), nneg);
+  const Eigen::VectorXd one = Eigen::VectorXd::Ones(3 * lat.n);
+  EXPECT_LT((f.solve(K * one) - one).norm(), 1e-8 * one.norm());
+}

@@ -2,6 +2,7 @@
 import json
 import math
 import os
+import re
 import subprocess
 import sys
 
@@ -224,6 +225,30 @@ def test_a_stale_matrix_is_assembled_anew_before_damping(tmp_path):
     assert (s[:, 7] <= 1e-6).all()         # every step's last relaxation at tol
     assert s[:, 4].max() > 1000            # past the avalanche of the peak, into the crushing
     log = open(out / "log.lammps").read()
+    assert "0 relaxations stopped above tol" in log
+
+
+def test_an_indefinite_factor_gives_a_descent_step_before_any_damping(tmp_path):
+    """Compression with tethered loose pieces, packing and beam seed 2, to the 50 % load drop
+    (examples/uniaxial, about 50 s): past the peak the tangent turns indefinite, and a Newton
+    step of its factor (negative pivots) that finds no decrease is followed by the step of the
+    factor with those pivots made positive, a descent direction of the potential (doc: fix
+    hfrac/relax, Newton), before any damped step. Measured: 21 such steps, 4 damped steps left
+    of the 62 before, every relaxation at tol, the same beams in the same order."""
+    out = tmp_path / "c2"
+    p = subprocess.run([sys.executable, os.path.join(UNIAXIAL, "run.py"), "--mode", "compression",
+                        "--seed", "2", "--packing-seed", "2", "--hold", "tether 0.001",
+                        "--loose", "1.0", "--no-plots", "--out", str(out)],
+                       capture_output=True, text=True, timeout=900, env=clean_env())
+    assert p.returncode == 0, p.stdout[-2000:] + p.stderr[-2000:]
+    r = json.load(open(out / "uniaxial.json"))
+    assert r["load_drop_at_end"] >= 0.5 and r["unconverged_relaxations"] == 0
+    log = open(out / "log.lammps").read()
+    m = re.findall(r"(\d+) steps of the factor with its negative pivots made positive, "
+                   r"(\d+) damped Newton steps", log)
+    assert m, "no count of the steps with the negative pivots made positive"
+    flipped, damped = map(int, m[-1])
+    assert flipped >= 5 and damped < flipped, (flipped, damped)
     assert "0 relaxations stopped above tol" in log
 
 

@@ -142,6 +142,7 @@ class FixHFRACRelax : public Fix, public HFRAC_NS::Relaxer {
   std::vector<double> fint;     // and its internal forces and torques (x, y, z per local atom)
   bool stalled;                 // the last relaxation found no step that lowers the residual
   bigint ndamped;               // damped (Levenberg-Marquardt) Newton steps in this run
+  bigint nflipped;              // steps of the factor with its negative pivots made positive
   bigint ncreeping;             // iterations that took the damped steps first after creeping steps
   bigint nstale;                // steps of an earlier matrix that found no decrease: assembled anew
   double norm2;                 // sum of squares of the scaled residual, set by residual()

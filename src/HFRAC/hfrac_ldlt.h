@@ -123,6 +123,22 @@ namespace HFRAC_NS {
       for (int j : reach) w[j] = 0.0, mark[j] = 0;
     }
 
+    // pivots of D below zero: by Sylvester's law of inertia, the negative eigenvalues of the
+    // matrix factorised (and modified)
+    int negative_pivots() const { return (int) (m_diag.array() < 0.0).count(); }
+
+    /* x = (P^T L |D| L^T P)^-1 b: the factor with its negative pivots made positive, a positive
+       definite matrix, so that b . x > 0 for any b != 0 (a descent direction of the potential
+       whose negative gradient is b), by the solves of the factor at hand */
+    Eigen::VectorXd solve_abs(const Eigen::VectorXd &b)
+    {
+      const Eigen::VectorXd d = m_diag;
+      m_diag = d.cwiseAbs();
+      Eigen::VectorXd x = solve(b);
+      m_diag = d;
+      return x;
+    }
+
    private:
     Eigen::VectorXd w;         // scratch, zero between calls
     std::vector<char> mark;    // scratch of solve_on, zero between calls
