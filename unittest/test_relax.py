@@ -234,7 +234,7 @@ def test_an_indefinite_factor_gives_a_descent_step_before_any_damping(tmp_path):
     step of its factor (negative pivots) that finds no decrease is followed by the step of the
     factor with those pivots made positive, a descent direction of the potential (doc: fix
     hfrac/relax, Newton), before any damped step. Measured: 21 such steps, 4 damped steps left
-    of the 62 before, every relaxation at tol, the same beams in the same order."""
+    of the 62 before, every relaxation at tol, 854 beams as before."""
     out = tmp_path / "c2"
     p = subprocess.run([sys.executable, os.path.join(UNIAXIAL, "run.py"), "--mode", "compression",
                         "--seed", "2", "--packing-seed", "2", "--hold", "tether 0.001",

@@ -1,6 +1,7 @@
 /* -*- c++ -*- ----------------------------------------------------------
    HFRAC: Eigen's simplicial LDL^T with sparse rank-one modifications
-   L D L^T + alpha w w^T, for the Newton solver of fix hfrac/relax.
+   L D L^T + alpha w w^T, for the Newton solver of fix hfrac/relax; also its solve over the
+   reach of a few dofs and its solve with the negative pivots made positive.
 
    Method C1 of Gill, Golub, Murray and Saunders (1974), along the elimination tree as
    in Davis and Hager (1999). Eigen has none; CHOLMOD's is measured against this one in
