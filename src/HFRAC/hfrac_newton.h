@@ -327,16 +327,6 @@ namespace HFRAC_NS {
       return outer[col] + 3 * first;
     }
 
-    // position of entry (row, col) in K's value array, -1 if not in the pattern
-    long find(int row, int col) const
-    {
-      const int *outer = K.outerIndexPtr();
-      const int *inner = K.innerIndexPtr();
-      const int *p = std::lower_bound(inner + outer[col], inner + outer[col + 1], row);
-      if (p == inner + outer[col + 1] || *p != row) return -1;
-      return p - inner;
-    }
-
     void build_pattern(int n, const std::vector<double> &e, size_t nelem)
     {
       std::vector<Eigen::Triplet<double>> t;
@@ -357,7 +347,10 @@ namespace HFRAC_NS {
       K.setFromTriplets(t.begin(), t.end());
       K.makeCompressed();
       diag.resize(3 * n);
-      for (int r = 0; r < 3 * n; r++) diag[r] = find(r, r);
+      const int *outer = K.outerIndexPtr();
+      for (int a = 0; a < n; a++)    // entry (3a + p, 3a + p): p columns on, p rows down
+        for (int p = 0; p < 3; p++)
+          diag[3 * a + p] = find_block(a, a) + p * (outer[3 * a + 1] - outer[3 * a]) + p;
       ldlt.analyzePattern(K);
       have_pattern = true;
       have_factor = false;
