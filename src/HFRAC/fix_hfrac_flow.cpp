@@ -113,7 +113,7 @@ FixHFRACFlow::FixHFRACFlow(LAMMPS *_lmp, int narg, char **arg) :
     nmax_atom(0), peratom(nullptr), refine_rounds(0), nretry(0), nrefine(0), nshort(0),
     worst_short(0.0)
 {
-  secant_ok = last_solve_relaxed = couple_done = predicted = false;
+  secant_ok = last_solve_relaxed = couple_done = false;
   step_couple = couple_most = 0;
   ncouple = 0;
   vg_end = geo_error = 0.0;
@@ -412,7 +412,6 @@ void FixHFRACFlow::setup(int vflag)
     if (nsolve == 0) tot.fracture = vg_end;
   }
   if ((int) beta.size() != nnodes) beta.assign(nnodes, 0.0);
-  predicted = false;
   dt_flow = update->dt;
   post_force(vflag);
 }
@@ -441,25 +440,12 @@ void FixHFRACFlow::pre_force(int)
   step_open = true;
   step_couple = 0;
   last_solve_relaxed = couple_done = false;
+  // No Newton prediction of the coupled step here. One was tried (before the first relaxation
+  // of a run, while no secant compliance is known), but its linear response needs a stiffness
+  // that a run's setup does not assemble, so it silently did nothing; made to run, it took 559
+  // coupling solves instead of 454 on examples/crack's kgd reference, with the same breaks
+  // and pressures to 1e-7, and it cannot see a cut closed by a confinement (no open throat).
   solve();
-  /* Until a secant compliance is known (the first step of a run, beta 0), the solve sees no
-     fracture storage change: a pre-cut crack fed at a rate then gets the whole step's volume in
-     its pores' matrix storage, a pressure hundreds of times the coupled one, and the first
-     relaxation under it leaves the linear range (examples/crack: it stopped above tol). A
-     Newton step on the coupled system from the pressures the geometry is in equilibrium with
-     (those of the last step) predicts the fracture volume the pressure opens. Once per run, in
-     its first step, with fracture storage and an open broken throat. */
-  bool any_open = false;
-  for (int t = 0; t < nthroats && !any_open; t++)
-    any_open = broken[t] && (open_dir[2 * t] != 0.0 || open_dir[2 * t + 1] != 0.0);
-  if (!predicted && couple_tol > 0.0 && couple_newton && fstore > 0.0 && any_open &&
-      std::all_of(beta.begin(), beta.end(), [](double b) {
-        return b == 0.0;
-      })) {
-    newton_step(p_start);
-    account();
-  }
-  predicted = true;
 }
 
 /* ----------------------------------------------------------------------

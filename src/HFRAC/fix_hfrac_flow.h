@@ -218,7 +218,6 @@ class FixHFRACFlow : public Fix, public HFRAC_NS::RelaxListener {
   bigint ndirect = 0;          // solves that fell back to the direct one, in all
   double time_direct = 0.0;    // wall time in them
   void account();
-  bool predicted;    // the first step's Newton prediction of this run is done
   double coarse_correction(const std::vector<double> &T, const std::vector<double> &r);
   void exact_residual(const std::vector<double> &T, const std::vector<double> &src,
                       std::vector<double> &r, bool with_pins = true) const;
