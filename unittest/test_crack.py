@@ -300,6 +300,37 @@ def test_a_node_at_the_floor_does_not_hold_the_coupling_back(tmp):
     assert st[:, 0].max() == pytest.approx(2 * st[st[:, 0] > 0, 0].min())    # both steps ran
 
 
+def test_a_cut_closed_by_a_confinement_opens_in_the_first_step(tmp):
+    """KGD with the calibrated beams at K_m 0.3 under 0.005 (120 x 120, packing 1, the rate of
+    30 steps; its first step, about 16 s): the confinement closes the cut (its discs closer
+    than their bonds' length), so its volume does not follow the pressure until the pressure
+    undoes the closure, and no secant compliance is known in the first step. With beta 0 the
+    first solve put the step's injected volume into the pores' storage (p 3.3, 660 times the
+    stress) and the relaxation under it stopped at residual 0.134 after 100 iterations. With
+    the closed throats' compliance as the first beta (doc: fix hfrac/flow, Coupling) the step
+    converges. The cut opens: the fluid's pressure exceeds the stress that closed it, and the
+    fractures take what the matrix does not of the injected volume (the pores' storage is
+    small: the closed cut's pressure, had it stayed shut, was 3.3)."""
+    import subprocess
+    import numpy as np
+    from hfrac.run import clean_env
+    p = subprocess.run([sys.executable, os.path.join(TOP, "examples", "crack", "crack.py"), "kgd",
+                        "--a", "5", "--width", "120", "--steps", "30", "--run-steps", "1",
+                        "--Km", "0.3", "--pot", "huang2013_calibrated", "--confine", "0.005",
+                        "--out", str(tmp)], capture_output=True, text=True, timeout=600,
+                       env=clean_env())
+    assert p.returncode == 0, p.stdout[-1500:] + p.stderr[-1500:]
+    s_yy = float(np.loadtxt(tmp / "confine.txt")[0])
+    assert s_yy == pytest.approx(5e-3, rel=0.03)
+    # per step: time, crack pressure, injected, matrix and fracture storage, ...
+    st = np.loadtxt(tmp / "steps.txt", ndmin=2)
+    v0 = st[0, 4]    # the closed cut's, at t = 0
+    row = st[st[:, 0] == 1.0][0]
+    assert row[1] > s_yy
+    assert row[4] - v0 == pytest.approx(row[2] - row[3], rel=1e-4)
+    assert row[3] < 0.1 * row[2]
+
+
 def test_run_steps_out_of_range_is_refused():
     import subprocess
     from hfrac.run import clean_env
