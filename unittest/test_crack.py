@@ -12,6 +12,15 @@ sys.path.insert(0, os.path.join(TOP, "examples", "crack"))
 import crack  # noqa: E402
 
 
+def crack_cli(args, timeout):
+    """examples/crack/crack.py with args, in a process of its own (--pot sets the module's
+    beams: not in the one the other tests import)"""
+    import subprocess
+    from hfrac.run import clean_env
+    return subprocess.run([sys.executable, os.path.join(TOP, "examples", "crack", "crack.py")]
+                          + args, capture_output=True, text=True, timeout=timeout, env=clean_env())
+
+
 def test_sneddon_opening_volume_and_face_force(tmp):
     # a = 6 (6 bond lengths) in a 120 x 120 sample held on its rim (20 a: the rim's stiffening
     # is 1-2 % of the opening), force cell. Sneddon at the measured pressure with the lattice's
@@ -58,12 +67,9 @@ def test_toughness_of_another_parameter_set(tmp):
     k_n, eps_c and a phi_c 14 times the paper's, so a crack's first break needs a higher
     pressure: measured 1.7-2.2 x the paper's constants' K_Ic at a = 6-12 (README)."""
     import json
-    import subprocess
-    from hfrac.run import clean_env
     base = crack.toughness([4.0], [1], str(tmp / "paper"))["cases"][0]["K_Ic"]
-    p = subprocess.run([sys.executable, os.path.join(TOP, "examples", "crack", "crack.py"), "toughness",
-                        "--a", "4", "--seeds", "1", "--pot", "huang2013_calibrated", "--out",
-                        str(tmp / "cal")], capture_output=True, text=True, timeout=300, env=clean_env())
+    p = crack_cli(["toughness", "--a", "4", "--seeds", "1", "--pot", "huang2013_calibrated",
+                   "--out", str(tmp / "cal")], 300)
     assert p.returncode == 0, p.stdout[-1500:] + p.stderr[-1500:]
     cal = json.load(open(tmp / "cal" / "crack.json"))["cases"][0]["K_Ic"]
     assert 1.3 < cal / base < 3.0
@@ -219,12 +225,8 @@ def test_kgd_with_the_calibrated_beams(tmp):
     seed 1), and the late half of the run is within the stick-slip's 30 % of the K vertex with
     that toughness (measured -0.03 % / -1.4 % at 8 bonds per wing)."""
     import json
-    import subprocess
-    from hfrac.run import clean_env
-    p = subprocess.run([sys.executable, os.path.join(TOP, "examples", "crack", "crack.py"), "kgd",
-                        "--a", "4", "--width", "80", "--steps", "20", "--pot",
-                        "huang2013_calibrated", "--out", str(tmp)], capture_output=True, text=True,
-                       timeout=300, env=clean_env())
+    p = crack_cli(["kgd", "--a", "4", "--width", "80", "--steps", "20", "--pot",
+                   "huang2013_calibrated", "--out", str(tmp)], 300)
     assert p.returncode == 0, p.stdout[-1500:] + p.stderr[-1500:]
     r = json.load(open(tmp / "crack.json"))
     lat = crack.LATTICES["huang2013_calibrated"]
@@ -287,13 +289,9 @@ def test_a_node_at_the_floor_does_not_hold_the_coupling_back(tmp):
     at rounding: the coupling of step 1 cycled through its 6 cuts and stopped. The change is now
     that of the pressures as the next iterate takes them, on the floor (doc: fix hfrac/flow,
     Coupling), and the steps converge."""
-    import subprocess
-    from hfrac.run import clean_env
-    p = subprocess.run([sys.executable, os.path.join(TOP, "examples", "crack", "crack.py"), "kgd",
-                        "--a", "5", "--width", "120", "--steps", "30", "--run-steps", "2",
-                        "--Km", "0.3", "--pot", "huang2013_calibrated", "--confine", "0.01",
-                        "--out", str(tmp)], capture_output=True, text=True, timeout=600,
-                       env=clean_env())
+    p = crack_cli(["kgd", "--a", "5", "--width", "120", "--steps", "30", "--run-steps", "2",
+                   "--Km", "0.3", "--pot", "huang2013_calibrated", "--confine", "0.01",
+                   "--out", str(tmp)], 600)
     assert p.returncode == 0, p.stdout[-1500:] + p.stderr[-1500:]
     import numpy as np
     st = np.loadtxt(tmp / "steps.txt", ndmin=2)
@@ -311,14 +309,10 @@ def test_a_cut_closed_by_a_confinement_opens_in_the_first_step(tmp):
     converges. The cut opens: the fluid's pressure exceeds the stress that closed it, and the
     fractures take what the matrix does not of the injected volume (the pores' storage is
     small: the closed cut's pressure, had it stayed shut, was 3.3)."""
-    import subprocess
     import numpy as np
-    from hfrac.run import clean_env
-    p = subprocess.run([sys.executable, os.path.join(TOP, "examples", "crack", "crack.py"), "kgd",
-                        "--a", "5", "--width", "120", "--steps", "30", "--run-steps", "1",
-                        "--Km", "0.3", "--pot", "huang2013_calibrated", "--confine", "0.005",
-                        "--out", str(tmp)], capture_output=True, text=True, timeout=600,
-                       env=clean_env())
+    p = crack_cli(["kgd", "--a", "5", "--width", "120", "--steps", "30", "--run-steps", "1",
+                   "--Km", "0.3", "--pot", "huang2013_calibrated", "--confine", "0.005",
+                   "--out", str(tmp)], 600)
     assert p.returncode == 0, p.stdout[-1500:] + p.stderr[-1500:]
     s_yy = float(np.loadtxt(tmp / "confine.txt")[0])
     assert s_yy == pytest.approx(5e-3, rel=0.03)
@@ -332,11 +326,8 @@ def test_a_cut_closed_by_a_confinement_opens_in_the_first_step(tmp):
 
 
 def test_run_steps_out_of_range_is_refused():
-    import subprocess
-    from hfrac.run import clean_env
     for argv in (["kgd", "--steps", "10", "--run-steps", "0"],
                  ["kgd", "--steps", "10", "--run-steps", "11"], ["sneddon", "--run-steps", "2"]):
-        p = subprocess.run([sys.executable, os.path.join(TOP, "examples", "crack", "crack.py")]
-                           + argv, capture_output=True, text=True, timeout=60, env=clean_env())
+        p = crack_cli(argv, 60)
         assert p.returncode == 2
         assert "--run-steps is for kgd and must lie in [1, --steps = " in p.stderr.splitlines()[-1]
