@@ -306,9 +306,12 @@ def test_a_cut_closed_by_a_confinement_opens_in_the_first_step(tmp):
     first solve put the step's injected volume into the pores' storage (p 3.3, 660 times the
     stress) and the relaxation under it stopped at residual 0.134 after 100 iterations. With
     the closed throats' compliance as the first beta (doc: fix hfrac/flow, Coupling) the step
-    converges. The cut opens: the fluid's pressure exceeds the stress that closed it, and the
-    fractures take what the matrix does not of the injected volume (the pores' storage is
-    small: the closed cut's pressure, had it stayed shut, was 3.3)."""
+    converges. The cut opens: the fluid's pressure exceeds the stress that closed it, and at the
+    source its faces stand apart by at least the mean opening that the fluid in the fractures
+    (injected less the matrix's) needs over the cut's length 2 a0, since no beam broke and the
+    opening is largest at the source (measured 0.074 against 0.027). The faces' gap is taken
+    from the discs' positions (final.dump against crack.data), not from the flow's accounting,
+    which balances by construction."""
     import numpy as np
     p = crack_cli(["kgd", "--a", "5", "--width", "120", "--steps", "30", "--run-steps", "1",
                    "--Km", "0.3", "--pot", "huang2013_calibrated", "--confine", "0.005",
@@ -316,13 +319,32 @@ def test_a_cut_closed_by_a_confinement_opens_in_the_first_step(tmp):
     assert p.returncode == 0, p.stdout[-1500:] + p.stderr[-1500:]
     s_yy = float(np.loadtxt(tmp / "confine.txt")[0])
     assert s_yy == pytest.approx(5e-3, rel=0.03)
-    # per step: time, crack pressure, injected, matrix and fracture storage, ...
+    # per step: time, crack pressure, injected, matrix storage, ...
     st = np.loadtxt(tmp / "steps.txt", ndmin=2)
-    v0 = st[0, 4]    # the closed cut's, at t = 0
     row = st[st[:, 0] == 1.0][0]
     assert row[1] > s_yy
-    assert row[4] - v0 == pytest.approx(row[2] - row[3], rel=1e-4)
     assert row[3] < 0.1 * row[2]
+    assert not open(tmp / "breaks.txt").read().split("\n", 1)[1].strip()    # no beam broke
+    # the gap across the cut (y = 60) at the source (x = 60): the mean displacement in y of the
+    # discs within a bond length above it less that of those below, from their rest positions
+    lines = open(tmp / "crack.data").read().splitlines()
+    k = next(i for i, ln in enumerate(lines) if ln.startswith("Atoms")) + 2
+    rest = {}
+    for ln in lines[k:]:
+        w = ln.split()
+        if not w:
+            break
+        rest[int(w[0])] = (float(w[5]), float(w[6]))    # id type mol diameter density x y z
+    dump = open(tmp / "final.dump").read().splitlines()
+    k = next(i for i, ln in enumerate(dump) if ln.startswith("ITEM: ATOMS")) + 1
+    dy = {int(ln.split()[0]): float(ln.split()[2]) - rest[int(ln.split()[0])][1]
+          for ln in dump[k:]}
+    near = [t for t, (x, y) in rest.items() if abs(x - 60.0) < 1.0 and abs(y - 60.0) < 1.2]
+    up = [dy[t] for t in near if rest[t][1] > 60.0]
+    down = [dy[t] for t in near if rest[t][1] < 60.0]
+    assert up and down
+    gap = np.mean(up) - np.mean(down)
+    assert gap > (row[2] - row[3]) / (2 * 5.0)
 
 
 def test_run_steps_out_of_range_is_refused():
