@@ -302,13 +302,13 @@ def test_a_cut_closed_by_a_confinement_opens_in_the_first_step(tmp):
     """KGD with the calibrated beams at K_m 0.3 under 0.005 (120 x 120, packing 1, the rate of
     30 steps; its first step, about 16 s): the confinement closes the cut (its discs closer
     than their bonds' length), so its volume does not follow the pressure until the pressure
-    undoes the closure, and no secant compliance is known in the first step. With beta 0 the
-    first solve put the step's injected volume into the pores' storage (p 3.3, 660 times the
-    stress) and the relaxation under it stopped at residual 0.134 after 100 iterations. With
-    the closed throats' compliance as the first beta (doc: fix hfrac/flow, Coupling) the step
-    converges. The cut opens: the fluid's pressure exceeds the stress that closed it, and the
-    fractures take what the matrix does not of the injected volume (the pores' storage is
-    small: the closed cut's pressure, had it stayed shut, was 3.3)."""
+    undoes the closure, and its secant compliance is 0. With beta 0 there the first solve put
+    the step's injected volume into the pores' storage (p 3.3, 660 times the stress) and the
+    relaxation under it stopped at residual 0.134 after 100 iterations. With the closed
+    throats' compliance as beta's floor (doc: fix hfrac/flow, Coupling) the step converges.
+    The cut opens: the fluid's pressure exceeds the stress that closed it, and the fractures
+    take what the matrix does not of the injected volume (the pores' storage is small: the
+    closed cut's pressure, had it stayed shut, was 3.3)."""
     import numpy as np
     p = crack_cli(["kgd", "--a", "5", "--width", "120", "--steps", "30", "--run-steps", "1",
                    "--Km", "0.3", "--pot", "huang2013_calibrated", "--confine", "0.005",
@@ -323,6 +323,25 @@ def test_a_cut_closed_by_a_confinement_opens_in_the_first_step(tmp):
     assert row[1] > s_yy
     assert row[4] - v0 == pytest.approx(row[2] - row[3], rel=1e-4)
     assert row[3] < 0.1 * row[2]
+
+
+def test_a_cut_that_shuts_again_within_a_step_converges(tmp):
+    """The same under 0.02 (0.9 of the set's compressive strength), its first 2 steps (about
+    4 minutes): in step 2 a coupling iterate left the cut wide open with the pressures at the
+    floor, the next relaxation shut it again, and the solve after it, with beta 0 at the shut
+    throats, gave pressure forces of 7.2 f_ref, under which the relaxation stopped at residual
+    0.475 (with the closed throats' compliance at the first step only). With it as a floor at
+    every solve both steps converge, and the cut stays open: the pressure above the stress."""
+    import numpy as np
+    p = crack_cli(["kgd", "--a", "5", "--width", "120", "--steps", "30", "--run-steps", "2",
+                   "--Km", "0.3", "--pot", "huang2013_calibrated", "--confine", "0.02",
+                   "--out", str(tmp)], 900)
+    assert p.returncode == 0, p.stdout[-1500:] + p.stderr[-1500:]
+    s_yy = float(np.loadtxt(tmp / "confine.txt")[0])
+    assert s_yy == pytest.approx(2e-2, rel=0.03)
+    st = np.loadtxt(tmp / "steps.txt", ndmin=2)
+    assert st[:, 0].max() == pytest.approx(2 * st[st[:, 0] > 0, 0].min())    # both steps ran
+    assert np.all(st[st[:, 0] > 0, 1] > s_yy)
 
 
 def test_run_steps_out_of_range_is_refused():

@@ -416,38 +416,37 @@ void FixHFRACFlow::setup(int vflag)
   post_force(vflag);
 }
 
-/* beta before any secant is known, at the first step of this fix: for the nodes of a closed
-   broken throat (its discs closer than its bond's length: a cut that a confinement closed), the
-   compliance of the throat as a crack of its own length, dV/dp = fstore pi len^2 / (2 E'),
-   shared between its nodes as its volume is, with E' taken as the beams' mean k_n (the
-   lattice's E' is about 1.3 times it, examples/uniaxial). A closed throat's volume does not
-   follow the pressure until the pressure undoes the closure, so no secant sees it; with beta 0
-   the first solve put the step's whole injected volume into the pores' storage, and the
-   relaxation under that pressure failed (examples/crack, the calibrated beams at K_m 0.3 under
-   0.005: a pressure force of 6.8 f_ref at the source, 660 times the confinement, and the
-   relaxation stopped above tol at maxiter). With it that first sequence converges in 20
-   solves. beta drops out of the converged answer, and the secants replace it. Nothing changes
-   where no broken throat is closed at the first step. */
-void FixHFRACFlow::closed_compliance()
+/* The nodes of a closed broken throat (its discs closer than its bond's length: a cut that a
+   confinement closed, a fracture that shut) take at least the throat's compliance as a crack
+   of its own length, dV/dp = fstore pi len^2 / (2 E'), shared between its nodes as its volume
+   is, with E' taken as the beams' mean k_n (the lattice's E' is about 1.3 times it,
+   examples/uniaxial). A closed throat's volume does not follow the pressure until the
+   pressure undoes the closure, so its secant is 0; with beta 0 there the solve put the
+   injected volume into the pores' storage, a pressure hundreds of times the stress that
+   closed the throat, and the relaxation under it failed (examples/crack, the calibrated beams
+   at K_m 0.3: under 0.005 in step 1, a pressure force of 6.8 f_ref at the source, 660 times
+   the confinement; under 0.02 in step 2, 7.2 f_ref one solve after 0.0009 f_ref, the cut shut
+   again in between). beta drops out of the converged answer. */
+void FixHFRACFlow::closed_floor()
 {
   auto *bond = dynamic_cast<BondHFRACBeam *>(force->bond);
-  if (couple_tol <= 0.0 || fstore == 0.0 || !bond || !built) return;
-  bool any_broken = false, any_beta = false;
-  for (char b : broken) any_broken = any_broken || b;
-  for (double b : beta) any_beta = any_beta || b != 0.0;
-  if (!any_broken || any_beta) return;
-  update_apertures();    // as the solve will: the geometry may have changed since setup
+  if (couple_tol <= 0.0 || fstore == 0.0 || !bond) return;
   const double E = bond->mean_kn();
+  std::vector<double> c(nnodes, 0.0);
+  bool any = false;
   for (int t = 0; t < nthroats; t++) {
     if (!broken[t] || open_dir[2 * t] != 0.0 || open_dir[2 * t + 1] != 0.0) continue;
     const Throat &th = throats[t];
-    const double c = fstore * MY_PI * th.len * th.len / (2.0 * E);
+    const double ct = fstore * MY_PI * th.len * th.len / (2.0 * E);
+    any = true;
     if (th.b >= 0) {    // shared as the throat's volume is (fracture_volumes)
-      beta[th.a] += 0.5 * c;
-      beta[th.b] += 0.5 * c;
+      c[th.a] += 0.5 * ct;
+      c[th.b] += 0.5 * ct;
     } else
-      beta[th.a] += c;
+      c[th.a] += ct;
   }
+  if (any)
+    for (int n = 0; n < nnodes; n++) beta[n] = std::max(beta[n], c[n]);
 }
 
 // the (sub-)step that the next solves integrate starts from the present state
@@ -474,10 +473,6 @@ void FixHFRACFlow::pre_force(int)
   step_open = true;
   step_couple = 0;
   last_solve_relaxed = couple_done = false;
-  if (!started) {
-    started = true;
-    closed_compliance();
-  }
   // No Newton prediction of the coupled step here. One was tried (before the first relaxation
   // of a run, while no secant compliance is known), but its linear response needs a stiffness
   // that a run's setup does not assemble, so it silently did nothing; made to run, it took 559
@@ -1158,7 +1153,8 @@ void FixHFRACFlow::beam_removed(tagint lo, tagint hi)
    uniform error mode of compliance C the iteration contracts by (C - beta) / (S + beta), so
    it converges for any beta > (C - S) / 2, in one step for beta = C, and beta cancels from the
    converged answer. Between steps, breaks and load changes beta keeps its last value (0 at
-   first, but at the nodes of a closed broken throat: closed_compliance). The sequence ends
+   first; at the nodes of a closed broken throat at least its compliance: closed_floor). The
+   sequence ends
    with a relaxation under the last pressures.
    With newton yes (default) each iterate is then improved by a Newton step on the coupled
    system (newton_step), which takes the coupling between nodes that a diagonal beta misses.
@@ -1950,6 +1946,7 @@ void FixHFRACFlow::solve()
       if (std::fabs(dp) > SECANT_DP * pscale) beta[n] = std::max((vf[n] - vf_last[n]) / dp, 0.0);
     }
   }
+  closed_floor();
   vf_last = vf;
   p_used_last = p_used;
   // the damping of a stalled coupling sequence (relaxed): an extra compliance centred on

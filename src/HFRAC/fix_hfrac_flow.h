@@ -218,8 +218,7 @@ class FixHFRACFlow : public Fix, public HFRAC_NS::RelaxListener {
   bigint ndirect = 0;          // solves that fell back to the direct one, in all
   double time_direct = 0.0;    // wall time in them
   void account();
-  bool started = false;    // the first step of this fix has begun (closed_compliance)
-  void closed_compliance();
+  void closed_floor();
   double coarse_correction(const std::vector<double> &T, const std::vector<double> &r);
   void exact_residual(const std::vector<double> &T, const std::vector<double> &src,
                       std::vector<double> &r, bool with_pins = true) const;
