@@ -298,6 +298,20 @@ def test_a_node_at_the_floor_does_not_hold_the_coupling_back(tmp):
     assert st[:, 0].max() == pytest.approx(2 * st[st[:, 0] > 0, 0].min())    # both steps ran
 
 
+def confined_kgd(tmp, confine, run_steps, timeout):
+    """The calibrated KGD at K_m 0.3 on 120 x 120 (packing 1, a0 5, the rate of 30 steps) under
+    this confinement, its first run_steps steps: the measured stress s_yy (within 3 % of the
+    prescribed) and steps.txt."""
+    import numpy as np
+    p = crack_cli(["kgd", "--a", "5", "--width", "120", "--steps", "30", "--run-steps",
+                   str(run_steps), "--Km", "0.3", "--pot", "huang2013_calibrated", "--confine",
+                   str(confine), "--out", str(tmp)], timeout)
+    assert p.returncode == 0, p.stdout[-1500:] + p.stderr[-1500:]
+    s_yy = float(np.loadtxt(tmp / "confine.txt")[0])
+    assert s_yy == pytest.approx(confine, rel=0.03)
+    return s_yy, np.loadtxt(tmp / "steps.txt", ndmin=2)
+
+
 def test_a_cut_closed_by_a_confinement_opens_in_the_first_step(tmp):
     """KGD with the calibrated beams at K_m 0.3 under 0.005 (120 x 120, packing 1, the rate of 30
     steps; its first step, about 16 s): the confinement closes the cut (its discs closer
@@ -313,14 +327,8 @@ def test_a_cut_closed_by_a_confinement_opens_in_the_first_step(tmp):
     faces' gap is taken from the discs' positions (final.dump against crack.data), not from
     the flow's accounting, which balances by construction."""
     import numpy as np
-    p = crack_cli(["kgd", "--a", "5", "--width", "120", "--steps", "30", "--run-steps", "1",
-                   "--Km", "0.3", "--pot", "huang2013_calibrated", "--confine", "0.005",
-                   "--out", str(tmp)], 600)
-    assert p.returncode == 0, p.stdout[-1500:] + p.stderr[-1500:]
-    s_yy = float(np.loadtxt(tmp / "confine.txt")[0])
-    assert s_yy == pytest.approx(5e-3, rel=0.03)
-    # per step: time, crack pressure, injected, matrix storage, ...
-    st = np.loadtxt(tmp / "steps.txt", ndmin=2)
+    s_yy, st = confined_kgd(tmp, 0.005, 1, 600)
+    # per step (st): time, crack pressure, injected, matrix storage, ...
     row = st[st[:, 0] == 1.0][0]
     assert row[1] > s_yy
     assert row[3] < 0.1 * row[2]
@@ -355,13 +363,7 @@ def test_a_cut_that_shuts_again_within_a_step_converges(tmp):
     0.475 (with the closed throats' compliance at the first step only). With it as a floor at
     every solve both steps converge, and the cut stays open: the pressure above the stress."""
     import numpy as np
-    p = crack_cli(["kgd", "--a", "5", "--width", "120", "--steps", "30", "--run-steps", "2",
-                   "--Km", "0.3", "--pot", "huang2013_calibrated", "--confine", "0.02",
-                   "--out", str(tmp)], 900)
-    assert p.returncode == 0, p.stdout[-1500:] + p.stderr[-1500:]
-    s_yy = float(np.loadtxt(tmp / "confine.txt")[0])
-    assert s_yy == pytest.approx(2e-2, rel=0.03)
-    st = np.loadtxt(tmp / "steps.txt", ndmin=2)
+    s_yy, st = confined_kgd(tmp, 0.02, 2, 900)
     assert st[:, 0].max() == pytest.approx(2 * st[st[:, 0] > 0, 0].min())    # both steps ran
     assert np.all(st[st[:, 0] > 0, 1] > s_yy)
 
