@@ -1154,8 +1154,7 @@ void FixHFRACFlow::beam_removed(tagint lo, tagint hi)
    it converges for any beta > (C - S) / 2, in one step for beta = C, and beta cancels from the
    converged answer. Between steps, breaks and load changes beta keeps its last value (0 at
    first; at the nodes of a closed broken throat at least its compliance: closed_floor). The
-   sequence ends
-   with a relaxation under the last pressures.
+   sequence ends with a relaxation under the last pressures.
    With newton yes (default) each iterate is then improved by a Newton step on the coupled
    system (newton_step), which takes the coupling between nodes that a diagonal beta misses.
    Measured on in.well, packing seeds 1-10 (dt 1, fstore 0.03, couple tol 1e-6): the plain
