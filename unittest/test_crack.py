@@ -173,6 +173,18 @@ def test_kgd_toughness_regime(tmp, seed):
     assert max(x["leak_fraction"] for x in h) < 0.02
     assert 1.0 * crack.K_IC_GUIDED < r["K_prop"] < 2.0 * crack.K_IC_GUIDED
     assert abs(r["L_error_mean_Kprop"]) < 0.3 and abs(r["p_error_mean_Kprop"]) < 0.3
+    # the profiles at a quarter, half, three quarters and the end of the run: once the crack
+    # is past 1.5 times its cut (as for the errors above), the opening along it is Sneddon's
+    # ellipse for the lattice's own tips and pressure within twice the lattice's elastic error
+    # at this resolution (the Sneddon case's 5 % rms at 6 bond lengths; measured 3.0-5.0 % on
+    # seed 1, 4.1-4.9 % on seed 3), and the fracture's pores hold one pressure, as at the K
+    # vertex, within 10 % at the end (measured 0.4 % and 0.3 %; the transient flow into a
+    # wing just opened spreads it by up to 6.5 % after an advance)
+    assert [q["t"] for q in r["profiles"]] == [5.0, 10.0, 15.0, 20.0]
+    past = [q for q in r["profiles"] if q["L"] > 1.5 * 4.0]
+    assert len(past) >= 2 and all(q["opening_rms_sneddon"] < 0.1 for q in past)
+    assert r["pressure_spread_end"] < 0.1
+    assert not list(tmp.glob("prof.*"))    # the profiles' dumps are read and deleted
 
 
 def test_kgd_far_in_the_toughness_regime(tmp):
@@ -264,7 +276,7 @@ def test_matrix_no_solves_the_fractures_alone(tmp):
     import numpy as np
     wd = tmp / "pack"
     wd.mkdir()
-    data, cuts, xy0, bond = crack.cracked_packing(str(wd), 40.0, 4.0, 1, guided=True)
+    data, cuts, xy0, bond, _ = crack.cracked_packing(str(wd), 40.0, 4.0, 1, guided=True)
     v = dict(q=0.06, dt=1.0, steps=6, lam=1e-8, km=1e-18, por=0.1, couple=1e-6,
              bc1=crack.UNBREAKABLE.format(seed=1), bc2=crack.HUANG2013.format(seed=1))
     rows, breaks = {}, {}

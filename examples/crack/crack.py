@@ -78,7 +78,8 @@ def cracked_packing(wd, width, a, seed, guided=False):
     """A width x width packing (seed) without the bonds that cross y = width/2 within a of the
     centre; guided: the other bonds that cross that line are of type 2 (the crack's path), all
     others of type 1. Returns the data file, the cut bonds (atom IDs i below, j above, crossing
-    x - xc), the reference positions and the mean bond length."""
+    x - xc), the reference positions, the mean bond length and the other bonds that cross the
+    line (as the cut bonds: the crack's path beyond the cut)."""
     net = pack(width, width, seed=seed)
     c = 0.5 * width
     xy, b = net.xy, net.bonds
@@ -87,19 +88,19 @@ def cracked_packing(wd, width, a, seed, guided=False):
     xs = np.where(crosses, xy[b[:, 0], 0] + (0 - y1) * (xy[b[:, 1], 0] - xy[b[:, 0], 0]) /
                   np.where(crosses, y2 - y1, 1.0), np.inf) - c
     cut = crosses & (np.abs(xs) < a)
-    cuts = []
-    for k in np.flatnonzero(cut):
+    cuts, path = [], []
+    for k in np.flatnonzero(crosses):
         i, j = b[k]
         if xy[i, 1] > xy[j, 1]:
             i, j = j, i
-        cuts.append((i + 1, j + 1, xs[k]))
+        (cuts if cut[k] else path).append((i + 1, j + 1, xs[k]))
     lengths = np.linalg.norm(xy[b[:, 1]] - xy[b[:, 0]], axis=1)
     types = np.where(crosses & guided, 2, 1)[~cut]
     net.bonds = b[~cut]
     data = os.path.join(wd, "crack.data")
     write_data(data, net, bond_types=types, n_bond_types=2)
     write_triangles(data + ".triangles", net)
-    return data, np.array(cuts), xy, float(lengths.mean())
+    return data, np.array(cuts), xy, float(lengths.mean()), np.array(path)
 
 
 def pyplot():
@@ -147,9 +148,10 @@ def read_dump(path):
     return np.array([[float(v) for v in ln.split()] for ln in lines[start:] if ln.strip()])
 
 
-def openings(wd, cuts, xy0):
-    """per cut bond: the crossing x and the jump of the normal displacement across the crack"""
-    d = read_dump(os.path.join(wd, "final.dump"))
+def openings(wd, cuts, xy0, dump="final.dump"):
+    """per cut bond: the crossing x and the jump of the normal displacement across the crack,
+    from the discs of a dump"""
+    d = read_dump(os.path.join(wd, dump))
     pos = {int(r[0]): r[1:3] for r in d}
     w = []
     for i, j, _ in cuts:
@@ -161,7 +163,7 @@ def openings(wd, cuts, xy0):
 def sneddon(a, width, seed, out, force="cell", p_target=1e-3):
     out = os.path.abspath(out)
     os.makedirs(out, exist_ok=True)
-    data, cuts, xy0, bond = cracked_packing(out, width, a, seed)
+    data, cuts, xy0, bond, _ = cracked_packing(out, width, a, seed)
     dt = 1e6
     # the volume of Sneddon's crack at about p_target, with as much again for the pores' storage
     vol = 2.0 * 2.0 * math.pi * p_target * a * a / E_LATTICE
@@ -245,7 +247,7 @@ def toughness(lengths, seeds, out, width_over_a=20.0, force="cell", guided=False
             width = round(width_over_a * a)
             wd = os.path.join(out, f"a{a}_s{seed}")
             os.makedirs(wd, exist_ok=True)
-            data, cuts, xy0, bond = cracked_packing(wd, width, a, seed, guided)
+            data, cuts, xy0, bond, _ = cracked_packing(wd, width, a, seed, guided)
             vol = probe_volume(a)
             wall, rows = inject(wd, data, width, seed, vol, guided, force, uniform, tension)
             if rows[-1, 5] > 0:
@@ -318,6 +320,80 @@ def wing(tip, xs, gap=1.0):
     return tip
 
 
+def kgd_profiles(out, line, xy0, prof, hist, E, s_yy, c):
+    """The opening along the crack's line (the jump of the normal displacement across every bond
+    that crosses it: the cut and the path) and the net pressure of the fracture's pores (the
+    nodes of its broken throats) at the steps of in.crack's prof dumps, which are deleted once
+    read. Per profile: the wings' tips and the inlet net pressure p of hist, the inlet opening
+    (the mean over |x| < 1) against the vertices' w0, the opening's rms difference over the
+    inner 0.9 of the crack from Sneddon's ellipse for the lattice's own tips and p (its elastic
+    response), relative to 4 p L / E', and the spread (max - min) / mean of the pores' net
+    pressure over the inner 0.8 (uniform at the K vertex)."""
+    profiles = []
+    for step in range(prof, len(hist) + 1, prof) if prof else []:
+        dump = os.path.join(out, f"prof.{step}.dump")
+        if not os.path.exists(dump):
+            continue
+        h = hist[step - 1]
+        x, w, _ = openings(out, line, xy0, f"prof.{step}.dump")
+        P = np.loadtxt(os.path.join(out, f"prof.{step}.pores"), comments="#", ndmin=2)
+        T = np.loadtxt(os.path.join(out, f"prof.{step}.throats"), comments="#", ndmin=2)
+        nodes = np.unique(T[T[:, 4] > 0][:, 2:4].astype(int).ravel())
+        nodes = nodes[(nodes >= 0) & (nodes < len(P))]
+        px, pp = P[nodes, 0] - c, P[nodes, 2] - s_yy
+        L, p = h["L"], h["p"]
+        xm = 0.5 * (h["L_right"] - h["L_left"])    # the crack's centre and half-length
+        inner = np.abs(x - xm) < 0.9 * L
+        ws = 4.0 * p / E * np.sqrt(np.maximum((x + h["L_left"]) * (h["L_right"] - x), 0.0))
+        mid = pp[np.abs(px - xm) < 0.8 * L]
+        w_in = float(np.mean(w[np.abs(x) < 1.0]))
+        o, q = np.argsort(x), np.argsort(px)
+        profiles.append({
+            "step": step, "t": h["t"], "L": L, "L_right": h["L_right"], "L_left": h["L_left"],
+            "p": p, "w_inlet": w_in, "L_K": h["L_K"], "w0_K": h["w0_K"], "p_K": h["p_K"],
+            "w0_M": h["w0_M"], "p_M": h["p_M"],
+            "w_inlet_error_K": w_in / h["w0_K"] - 1, "w_inlet_error_M": w_in / h["w0_M"] - 1,
+            "opening_rms_sneddon": float(np.sqrt(np.mean((w[inner] - ws[inner]) ** 2))
+                                         / (4.0 * p * L / E)) if inner.any() and p > 0 else None,
+            "pressure_spread": float((mid.max() - mid.min()) / mid.mean()) if len(mid) else None,
+            "x": x[o].tolist(), "w": w[o].tolist(), "px": px[q].tolist(), "pp": pp[q].tolist()})
+    for f in os.listdir(out):
+        if f.startswith("prof.") and f.endswith((".dump", ".pores", ".throats")):
+            os.remove(os.path.join(out, f))
+    return profiles
+
+
+def plot_profiles(plt, profiles, E, path, title):
+    """profiles.png: the opening along the crack's line and the pores' net pressure on it at
+    each profile's time, with Sneddon's ellipse for the lattice's own tips and p and the K
+    vertex's opening and pressure at that time (K_Ic), and the M vertex's at the inlet"""
+    fig, ax = plt.subplots(1, 2, figsize=(9, 3.5))
+    for k, pr in enumerate(profiles):
+        col = f"C{k}"
+        p = pr["p"]
+        xx = np.linspace(-pr["L_left"], pr["L_right"], 200)
+        ax[0].plot(pr["x"], pr["w"], "o", ms=2, color=col, label=f"t = {pr['t']:g}")
+        ax[0].plot(xx, 4 * p / E * np.sqrt(np.maximum((xx + pr["L_left"]) * (pr["L_right"] - xx),
+                                                       0.0)), "-", color=col, lw=0.8)
+        xk = np.linspace(-pr["L_K"], pr["L_K"], 200)
+        ax[0].plot(xk, pr["w0_K"] * np.sqrt(np.maximum(1 - (xk / pr["L_K"]) ** 2, 0.0)), "--",
+                   color=col, lw=0.8)
+        ax[1].plot(pr["px"], pr["pp"], "o", ms=2, color=col, label=f"t = {pr['t']:g}")
+        ax[1].axhline(pr["p_K"], ls="--", color=col, lw=0.8)
+        ax[0].plot([0.0], [pr["w0_M"]], "x", color=col)
+        ax[1].plot([0.0], [pr["p_M"]], "x", color=col)
+    ax[0].set_xlabel("x")
+    ax[0].set_ylabel("opening")
+    ax[0].set_title("lines: Sneddon (own tips, p); dashed: K vertex; x: M vertex's inlet",
+                    fontsize=8)
+    ax[0].legend(fontsize=7)
+    ax[1].set_xlabel("x (pores on the crack's line)")
+    ax[1].set_ylabel("net pressure")
+    ax[1].set_title("dashed: K vertex; x: M vertex's inlet", fontsize=8)
+    fig.suptitle(title)
+    save(plt, fig, path)
+
+
 def kgd(a0, width, seed, out, K_Ic, steps=40, K_m=None, lam=1e-8, force="cell", uniform=False,
         matrix_flow="no", cav="0", confine=0.0, tension=False, pot="huang2013", run_steps=None):
     """A crack cut to half-length a0, guided along y = centre (only the beams that cross it can
@@ -335,7 +411,7 @@ def kgd(a0, width, seed, out, K_Ic, steps=40, K_m=None, lam=1e-8, force="cell", 
     os.makedirs(out, exist_ok=True)
     # the lattice's E' and nu (of pot: its beams were set by use_potential)
     E, nu = LATTICES[pot]["E"], LATTICES[pot]["nu"]
-    data, cuts, xy0, bond = cracked_packing(out, width, a0, seed, guided=True)
+    data, cuts, xy0, bond, path = cracked_packing(out, width, a0, seed, guided=True)
     # grown to about 0.3 of the half-width at the end
     lmax = 0.3 * 0.5 * width
     dt = 1.0
@@ -356,10 +432,13 @@ def kgd(a0, width, seed, out, K_Ic, steps=40, K_m=None, lam=1e-8, force="cell", 
     # gives it in the lattice (E' and nu of examples/uniaxial); the stress reached is measured
     # (confine.txt) and taken off the crack's pressure: the net pressure of the vertices
     conf = confine * (1.0 - nu) / E
+    # the profiles: discs and pores at a quarter, half, three quarters and the end of the run
+    prof = 0 if run_steps else max(steps // 4, 1)
     wall, _ = run_lmp(out, data, width, {
         "q": q, "dt": dt, "steps": (run_steps or steps) - 1, "force": force, "lam": lam,
         "km": km, "por": 0.1, "bc1": UNBREAKABLE.format(seed=seed), "bc2": bc,
-        "maxiter": 100, "couple": 1e-6, "matrix": matrix_flow, "cav": cav, "conf": conf})
+        "maxiter": 100, "couple": 1e-6, "matrix": matrix_flow, "cav": cav, "conf": conf,
+        "prof": prof})
     s_yy = s_xx = 0.0
     if confine > 0.0:
         s_yy, s_xx = np.loadtxt(os.path.join(out, "confine.txt"))
@@ -383,7 +462,8 @@ def kgd(a0, width, seed, out, K_Ic, steps=40, K_m=None, lam=1e-8, force="cell", 
         L = 0.5 * (lr + ll)
         Lk, w0k, pk = k_vertex(tk, E, K_Ic, q)
         Lm, w0m, pm = m_vertex(tk, E, mu, q)
-        hist.append({"t": float(tk), "L": float(L), "p": float(p[k]), "L_K": Lk, "p_K": pk,
+        hist.append({"t": float(tk), "L": float(L), "L_right": float(lr), "L_left": float(ll),
+                     "p": float(p[k]), "L_K": Lk, "p_K": pk,
                      "w0_K": w0k, "L_M": Lm, "p_M": pm, "w0_M": w0m, "broken": int(st[k, 5]),
                      "leak_fraction": float(matrix_stored[k] / max(inj[k], 1e-300))})
     if hist[-1]["broken"] == 0:
@@ -391,6 +471,8 @@ def kgd(a0, width, seed, out, K_Ic, steps=40, K_m=None, lam=1e-8, force="cell", 
               f"below the cut's critical one): no errors against the vertices; inject longer "
               f"(--steps)", file=sys.stderr)
     xs, w, _ = openings(out, cuts, xy0)
+    profiles = kgd_profiles(out, np.vstack([cuts, path]) if len(path) else cuts, xy0, prof,
+                            hist, E, s_yy, c)
     w_inlet = float(np.mean(w[np.abs(xs) < 1.0]))
     # the toughness the crack propagates against: K_I = p sqrt(pi L) in the states that the
     # next step's breaks advance from (the crack arrested at its strongest point so far)
@@ -440,7 +522,9 @@ def kgd(a0, width, seed, out, K_Ic, steps=40, K_m=None, lam=1e-8, force="cell", 
            "w_inlet_end": w_inlet, "w0_K_end": hist[-1]["w0_K"], "w0_M_end": hist[-1]["w0_M"],
            "w_inlet_error_end": w_inlet / hist[-1]["w0_K"] - 1,
            "w_inlet_error_end_M": w_inlet / hist[-1]["w0_M"] - 1,
-           "history": hist, "wall_time_s": wall}
+           "opening_rms_sneddon_end": profiles[-1]["opening_rms_sneddon"] if profiles else None,
+           "pressure_spread_end": profiles[-1]["pressure_spread"] if profiles else None,
+           "profiles": profiles, "history": hist, "wall_time_s": wall}
     with open(os.path.join(out, "crack.json"), "w") as f:
         json.dump(res, f, indent=1)
     plt = pyplot()
@@ -465,6 +549,9 @@ def kgd(a0, width, seed, out, K_Ic, steps=40, K_m=None, lam=1e-8, force="cell", 
         ax[1].set_ylim(0, 2 * max(max(h["p_K"], h["p_M"], h["p"]) for h in hist[len(hist) // 4:]))
         fig.suptitle(f"KGD, K_m = {res['K_m']:.2g}: a0 = {a0}, {width} x {width}, seed {seed}")
         save(plt, fig, os.path.join(out, "kgd.png"))
+        if profiles:
+            plot_profiles(plt, profiles, E, os.path.join(out, "profiles.png"),
+                          f"KGD, K_m = {res['K_m']:.2g}: a0 = {a0}, {width} x {width}, seed {seed}")
     return res
 
 
