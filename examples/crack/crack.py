@@ -149,8 +149,8 @@ def read_dump(path):
 
 
 def openings(wd, cuts, xy0, dump="final.dump"):
-    """per cut bond: the crossing x and the jump of the normal displacement across the crack,
-    from the discs of a dump"""
+    """per bond of cuts (i below, j above, the crossing x): the crossing x and the jump of the
+    normal displacement across the crack, from the discs of a dump"""
     d = read_dump(os.path.join(wd, dump))
     pos = {int(r[0]): r[1:3] for r in d}
     w = []
@@ -342,7 +342,7 @@ def kgd_profiles(out, line, xy0, prof, hist, E, s_yy, c):
         nodes = nodes[(nodes >= 0) & (nodes < len(P))]
         px, pp = P[nodes, 0] - c, P[nodes, 2] - s_yy
         L, p = h["L"], h["p"]
-        xm = 0.5 * (h["L_right"] - h["L_left"])    # the crack's centre and half-length
+        xm = 0.5 * (h["L_right"] - h["L_left"])    # the crack's centre (its half-length: L)
         inner = np.abs(x - xm) < 0.9 * L
         ws = 4.0 * p / E * np.sqrt(np.maximum((x + h["L_left"]) * (h["L_right"] - x), 0.0))
         mid = pp[np.abs(px - xm) < 0.8 * L]
@@ -355,7 +355,8 @@ def kgd_profiles(out, line, xy0, prof, hist, E, s_yy, c):
             "w_inlet_error_K": w_in / h["w0_K"] - 1, "w_inlet_error_M": w_in / h["w0_M"] - 1,
             "opening_rms_sneddon": float(np.sqrt(np.mean((w[inner] - ws[inner]) ** 2))
                                          / (4.0 * p * L / E)) if inner.any() and p > 0 else None,
-            "pressure_spread": float((mid.max() - mid.min()) / mid.mean()) if len(mid) else None,
+            "pressure_spread": float((mid.max() - mid.min()) / mid.mean())
+                               if len(mid) and mid.mean() > 0 else None,
             "x": x[o].tolist(), "w": w[o].tolist(), "px": px[q].tolist(), "pp": pp[q].tolist()})
     for f in os.listdir(out):
         if f.startswith("prof.") and f.endswith((".dump", ".pores", ".throats")):
@@ -432,7 +433,8 @@ def kgd(a0, width, seed, out, K_Ic, steps=40, K_m=None, lam=1e-8, force="cell", 
     # gives it in the lattice (E' and nu of examples/uniaxial); the stress reached is measured
     # (confine.txt) and taken off the crack's pressure: the net pressure of the vertices
     conf = confine * (1.0 - nu) / E
-    # the profiles: discs and pores at a quarter, half, three quarters and the end of the run
+    # the profiles: discs and pores every steps // 4 steps (a quarter, half, three quarters and
+    # the end of the run where 4 divides steps)
     prof = 0 if run_steps else max(steps // 4, 1)
     wall, _ = run_lmp(out, data, width, {
         "q": q, "dt": dt, "steps": (run_steps or steps) - 1, "force": force, "lam": lam,
