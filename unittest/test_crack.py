@@ -209,12 +209,17 @@ def test_kgd_confined(tmp):
     # injection. The stress reached, measured as the held strips' forces over the width, is
     # the prescribed one within 3 % (the lattice's E and nu, and a finite random sample's
     # anisotropy; measured +0.2 % in y, -2 % in x). The vertices take the net pressure p - s_yy
-    # (the crack opens once the fluid exceeds the stress: the first steps' net pressure > 0).
+    # (the crack opens once the fluid exceeds the stress: the first step's net pressure > 0).
     # The confinement alone breaks a path beam 18 bond lengths left of the centre (measured):
     # it is not the fluid's crack, and the half-length, from the cut out through broken beams
-    # within a bond length of each other, leaves it out
+    # within a bond length of each other, leaves it out. Then the toughness regime under the
+    # stress, as unconfined (test_kgd_toughness_regime): the late half within the stick-slip's
+    # 30 % of the K vertex with the toughness the crack propagates against (measured -11.5 % /
+    # +8.5 %), a toughness above the initiation K_Ic; the confinement raises it (measured 1.55
+    # K_Ic here, 2.0 at 160 x 160; unconfined 1.06-1.5), below 2.5 times it; and the fluid in
+    # the fracture at one pressure within 10 % at the end (measured 0.4 %)
     import numpy as np
-    r = crack.kgd(4.0, 80.0, 1, str(tmp), crack.K_IC_GUIDED, steps=4, confine=5e-3)
+    r = crack.kgd(4.0, 80.0, 1, str(tmp), crack.K_IC_GUIDED, steps=20, confine=5e-3)
     assert r["confining_stress_yy"] == pytest.approx(5e-3, rel=0.03)
     assert r["confining_stress_xx"] == pytest.approx(5e-3, rel=0.03)
     st = np.loadtxt(tmp / "steps.txt", ndmin=2)
@@ -225,8 +230,12 @@ def test_kgd_confined(tmp):
     br = np.loadtxt(tmp / "breaks.txt", comments="#", ndmin=2)
     x = br[:, 4] - 40.0
     assert np.any((br[:, 0] == 0) & (x < -2.0 * 4.0))    # broken by the confinement alone
-    # the right wing grows; the left stays at the cut (a0 = 4), short of that break
-    assert h[-1]["L"] <= 0.5 * (x.max() + 4.0) < 0.5 * (x.max() - x.min())
+    assert h[-1]["L_left"] < 0.5 * (-x.min())    # the left wing short of that break
+    assert r["K_m"] > 4
+    assert h[-1]["broken"] >= 10 and h[-1]["L"] > 1.5 * 4.0
+    assert 1.0 * crack.K_IC_GUIDED < r["K_prop"] < 2.5 * crack.K_IC_GUIDED
+    assert abs(r["L_error_mean_Kprop"]) < 0.3 and abs(r["p_error_mean_Kprop"]) < 0.3
+    assert r["pressure_spread_end"] < 0.1
 
 
 def test_kgd_with_the_calibrated_beams(tmp):
