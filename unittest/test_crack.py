@@ -231,11 +231,33 @@ def test_kgd_confined(tmp):
     x = br[:, 4] - 40.0
     assert np.any((br[:, 0] == 0) & (x < -2.0 * 4.0))    # broken by the confinement alone
     assert h[-1]["L_left"] < 0.5 * (-x.min())    # the left wing short of that break
+    assert r["confinement_breaks"] == np.sum(br[:, 0] == 0) >= 1
+    assert r["bonds_per_half_length_confinement"] < 4.0 + 1.0    # that break not joined to the cut
     assert r["K_m"] > 4
     assert h[-1]["broken"] >= 10 and h[-1]["L"] > 1.5 * 4.0
     assert 1.0 * crack.K_IC_GUIDED < r["K_prop"] < 2.5 * crack.K_IC_GUIDED
     assert abs(r["L_error_mean_Kprop"]) < 0.3 and abs(r["p_error_mean_Kprop"]) < 0.3
     assert r["pressure_spread_end"] < 0.1
+
+
+def test_kgd_under_a_confinement_the_fluid_does_not_overcome(tmp, capsys):
+    """--confine 5e-2, a decade above the paper's beams' 5e-3: the confinement alone breaks the
+    path out from the cut's tips (measured 155 beams, a half-length of 24.5 bond lengths from a0 =
+    4), and the fluid, fed at the rate that brings the K vertex to 12 bond lengths in 20 steps
+    (its net pressure 2e-3 to 0.7e-3, a 25th to a 70th of the stress), never exceeds it. No
+    toughness and no errors against the vertices come of that (before: a negative K_prop, and
+    complex lengths of the vertex with it), and the run says why in a line."""
+    r = crack.kgd(4.0, 80.0, 1, str(tmp), crack.K_IC_GUIDED, steps=20, confine=5e-2)
+    err = capsys.readouterr().err
+    assert "the fluid's pressure stayed below the confining stress" in err
+    assert "the confinement alone broke" in err
+    assert r["confining_stress_yy"] == pytest.approx(5e-2, rel=0.03)
+    assert all(h["p"] < 0.0 for h in r["history"])
+    assert r["bonds_per_half_length_confinement"] > 2.0 * 4.0
+    assert r["confinement_breaks"] > 10
+    for k in ("K_prop", "L_error_mean", "p_error_mean", "L_error_mean_Kprop",
+              "p_error_mean_Kprop", "L_error_mean_M", "L_exponent"):
+        assert r[k] is None, k
 
 
 def test_kgd_with_the_calibrated_beams(tmp):

@@ -468,10 +468,27 @@ def kgd(a0, width, seed, out, K_Ic, steps=40, K_m=None, lam=1e-8, force="cell", 
                      "p": float(p[k]), "L_K": Lk, "p_K": pk,
                      "w0_K": w0k, "L_M": Lm, "p_M": pm, "w0_M": w0m, "broken": int(st[k, 5]),
                      "leak_fraction": float(matrix_stored[k] / max(inj[k], 1e-300))})
+    # beams the confinement alone broke (step 0, before the injection), and the wings they
+    # made of the cut: a crack the fluid did not open
+    conf_br = br[br[:, 0] < 1] if len(br) else br
+    x0 = conf_br[:, 4] - c if len(conf_br) else np.array([])
+    L_conf = 0.5 * (wing(tip_r, x0[x0 > 0]) + wing(tip_l, -x0[x0 < 0]))
+    opened = any(h["p"] > 0.0 for h in hist)
     if hist[-1]["broken"] == 0:
         print(f"kgd: no beam broke in {steps} steps (the pressure {hist[-1]['p']:.3g} stayed "
               f"below the cut's critical one): no errors against the vertices; inject longer "
               f"(--steps)", file=sys.stderr)
+    elif not opened:
+        print(f"kgd: the fluid's pressure stayed below the confining stress {s_yy:.3g} in all "
+              f"{steps} steps (net {hist[-1]['p']:.3g} at the end): the crack did not open, no "
+              f"errors against the vertices; inject longer (--steps) or confine less "
+              f"(--confine)", file=sys.stderr)
+    if L_conf > 0.5 * (tip_r + tip_l) + 1e-9:
+        print(f"kgd: the confinement alone broke {len(conf_br)} of the "
+              f"{hist[-1]['broken']} broken beams, before the injection, and lengthened the cut "
+              f"to a half-length of {L_conf / bond:.3g} bond lengths "
+              f"(a0 = {a0 / bond:.3g}): the crack the fluid drives starts from that, not a0",
+              file=sys.stderr)
     xs, w, _ = openings(out, cuts, xy0)
     profiles = kgd_profiles(out, np.vstack([cuts, path]) if len(path) else cuts, xy0, prof,
                             hist, E, s_yy, c)
@@ -479,11 +496,12 @@ def kgd(a0, width, seed, out, K_Ic, steps=40, K_m=None, lam=1e-8, force="cell", 
     # the toughness the crack propagates against: K_I = p sqrt(pi L) in the states that the
     # next step's breaks advance from (the crack arrested at its strongest point so far)
     k_adv = [h["p"] * math.sqrt(math.pi * h["L"]) for h, nxt in zip(hist, hist[1:])
-             if nxt["broken"] > h["broken"] and h["L"] > 1.5 * a0]
+             if nxt["broken"] > h["broken"] and h["L"] > 1.5 * a0 and h["p"] > 0.0]
     K_prop = float(np.mean(k_adv)) if k_adv else None
     # errors over the second half of the run (the crack well past its cut length), against
     # the K vertex with the initiation toughness K_Ic and with K_prop
-    late = [h for h in hist[len(hist) // 2:] if h["L"] > 1.5 * a0]
+    # (with a net pressure: a state under the confining stress is not the vertices')
+    late = [h for h in hist[len(hist) // 2:] if h["L"] > 1.5 * a0 and h["p"] > 0.0]
     eL = [h["L"] / h["L_K"] - 1 for h in late]
     ep = [h["p"] / h["p_K"] - 1 for h in late]
     eLp, epp = [], []
@@ -511,6 +529,8 @@ def kgd(a0, width, seed, out, K_Ic, steps=40, K_m=None, lam=1e-8, force="cell", 
            "L_error_mean_M": float(np.mean(eLm)) if eLm else None,
            "p_error_mean_M": float(np.mean(epm)) if epm else None,
            "bonds_per_half_length_end": hist[-1]["L"] / bond,
+           "confinement_breaks": len(conf_br),
+           "bonds_per_half_length_confinement": L_conf / bond,
            "L_error_mean": float(np.mean(eL)) if eL else None,
            "L_error_max": float(np.max(np.abs(eL))) if eL else None,
            "p_error_mean": float(np.mean(ep)) if ep else None,
