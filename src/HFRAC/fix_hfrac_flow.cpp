@@ -426,8 +426,12 @@ void FixHFRACFlow::setup(int vflag)
    closed the throat, and the relaxation under it failed (examples/crack, the calibrated beams
    at K_m 0.3: under 0.005 in step 1, a pressure force of 6.8 f_ref at the source, 660 times
    the confinement; under 0.02 in step 2, 7.2 f_ref one solve after 0.0009 f_ref, the cut shut
-   again in between). beta drops out of the converged answer. */
-void FixHFRACFlow::closed_floor()
+   again in between). Until the run's first secant is known, the open broken throats (a cut at
+   rest: examples/crack's KGD) take it too, for the same reason: at K_m 0.1 the first solve's
+   pressure drove the first relaxation to a beam end rotated by pi against its chord, where
+   the beam's energy jumps, and it stalled there (examples/crack README). beta drops out of
+   the converged answer. */
+void FixHFRACFlow::compliance_floor()
 {
   auto *bond = dynamic_cast<BondHFRACBeam *>(force->bond);
   if (couple_tol <= 0.0 || fstore == 0.0 || !bond) return;
@@ -435,7 +439,8 @@ void FixHFRACFlow::closed_floor()
   std::vector<double> c(nnodes, 0.0);
   bool any = false;
   for (int t = 0; t < nthroats; t++) {
-    if (!broken[t] || open_dir[2 * t] != 0.0 || open_dir[2 * t + 1] != 0.0) continue;
+    const bool closed = open_dir[2 * t] == 0.0 && open_dir[2 * t + 1] == 0.0;
+    if (!broken[t] || !(closed || !secant_known)) continue;
     const Throat &th = throats[t];
     const double ct = fstore * MY_PI * th.len * th.len / (2.0 * E);
     any = true;
@@ -1153,7 +1158,7 @@ void FixHFRACFlow::beam_removed(tagint lo, tagint hi)
    uniform error mode of compliance C the iteration contracts by (C - beta) / (S + beta), so
    it converges for any beta > (C - S) / 2, in one step for beta = C, and beta cancels from the
    converged answer. Between steps, breaks and load changes beta keeps its last value (0 at
-   first; at the nodes of a closed broken throat at least its compliance: closed_floor). The
+   first; at the nodes of a closed broken throat at least its compliance: compliance_floor). The
    sequence ends with a relaxation under the last pressures.
    With newton yes (default) each iterate is then improved by a Newton step on the coupled
    system (newton_step), which takes the coupling between nodes that a diagonal beta misses.
@@ -1942,10 +1947,13 @@ void FixHFRACFlow::solve()
     for (int n = 0; n < nnodes; n++) {
       if (cavitation && std::min(p_used[n], p_used_last[n]) <= p_cav) continue;
       const double dp = p_used[n] - p_used_last[n];
-      if (std::fabs(dp) > SECANT_DP * pscale) beta[n] = std::max((vf[n] - vf_last[n]) / dp, 0.0);
+      if (std::fabs(dp) > SECANT_DP * pscale) {
+        beta[n] = std::max((vf[n] - vf_last[n]) / dp, 0.0);
+        secant_known = true;
+      }
     }
   }
-  closed_floor();
+  compliance_floor();
   vf_last = vf;
   p_used_last = p_used;
   // the damping of a stalled coupling sequence (relaxed): an extra compliance centred on

@@ -124,6 +124,7 @@ class FixHFRACFlow : public Fix, public HFRAC_NS::RelaxListener {
   // pressures the present geometry is in equilibrium with, the fracture volume the solve
   // accounts for (vf + beta (p - p_used)), and the last solve's volumes and p_used
   std::vector<double> beta, p_used, vf_acc, vf_last, p_used_last;
+  bool secant_known = false;    // a secant of beta computed in this run (compliance_floor)
   bool secant_ok, last_solve_relaxed, couple_done;
   int couple_newton;             // Newton steps (else the plain fixed point)
   std::string mirror_group;      // mirror: discs on the line of a half-domain scene
@@ -218,7 +219,7 @@ class FixHFRACFlow : public Fix, public HFRAC_NS::RelaxListener {
   bigint ndirect = 0;          // solves that fell back to the direct one, in all
   double time_direct = 0.0;    // wall time in them
   void account();
-  void closed_floor();
+  void compliance_floor();
   double coarse_correction(const std::vector<double> &T, const std::vector<double> &r);
   void exact_residual(const std::vector<double> &T, const std::vector<double> &src,
                       std::vector<double> &r, bool with_pins = true) const;

@@ -596,9 +596,18 @@ int FixHFRACRelax::relax()
           std::hypot(atom->f[iw][0] - fint[3 * iw], atom->f[iw][1] - fint[3 * iw + 1]) / fscale;
     }
     MPI_Allreduce(info, all, 2, MPI_DOUBLE, MPI_MAX, world);
+    // a beam end rotated by more than a radian against its chord: far beyond eq. 3's
+    // threshold, where the beam's rotation wraps at pi and its energy is not continuous
+    const double rot = largest_rotation();
+    const std::string wrap = rot > 1.0
+        ? fmt::format("; a beam end rotated by {:.3g} rad against its chord, where its energy "
+                      "jumps at pi: loads far beyond what the network carries",
+                      rot)
+        : "";
     const std::string where = fmt::format(
-        "largest on atom {}: {} beams left, external load {:.3g} f_ref{}", worst_tag, (int) all[0],
-        all[1], step_breaks ? fmt::format(", after {} beams broke in this step", step_breaks) : "");
+        "largest on atom {}: {} beams left, external load {:.3g} f_ref{}{}", worst_tag,
+        (int) all[0], all[1],
+        step_breaks ? fmt::format(", after {} beams broke in this step", step_breaks) : "", wrap);
     // the iterations of the relaxation that stopped, and of the coupling's relaxations with it
     const std::string iters = it > last_it
         ? fmt::format("{} iterations ({} with the coupling's relaxations before it)", last_it, it)
@@ -672,6 +681,29 @@ void FixHFRACRelax::energy_force(int vflag, bool final)
 
   timing[T_FORCE] += platform::walltime() - t0;
   ntiming[T_FORCE]++;
+}
+
+/* ----------------------------------------------------------------------
+   The largest |phi| of the beams (the rotation of a disc against its beam's chord, in
+   (-pi, pi]), over all ranks
+------------------------------------------------------------------------- */
+
+double FixHFRACRelax::largest_rotation()
+{
+  double rot = 0.0, all = 0.0;
+  int **bondlist = neighbor->bondlist;
+  beam->prepare_rotations();
+  for (int n = 0; n < neighbor->nbondlist; n++) {
+    if (bondlist[n][2] <= 0) continue;
+    BeamInput in;
+    int lo, hi;
+    beam->bond_input(n, in, lo, hi);
+    const double dalpha = chord_rotation(in.rx, in.ry, in.ux0, in.uy0);
+    rot = std::max(
+        {rot, std::fabs(wrap_angle(in.dth_i - dalpha)), std::fabs(wrap_angle(in.dth_j - dalpha))});
+  }
+  MPI_Allreduce(&rot, &all, 1, MPI_DOUBLE, MPI_MAX, world);
+  return all;
 }
 
 /* ----------------------------------------------------------------------

@@ -134,6 +134,7 @@ class FixHFRACRelax : public Fix, public HFRAC_NS::Relaxer {
 
   double residual();
   void check_bounds();
+  double largest_rotation();
   void rotate(int i, double dtheta);
   int relax_newton();
   int line_search(const std::vector<double> &du, double &resid, int nhalf, int &assemble,
