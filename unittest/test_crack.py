@@ -260,6 +260,22 @@ def test_kgd_under_a_confinement_the_fluid_does_not_overcome(tmp, capsys):
         assert r[k] is None, k
 
 
+def test_kgd_a_decade_below_the_viscosity_regime_runs_through(tmp):
+    """--Km 0.1 (80 x 80, the rate of 20 steps): the viscous pressure at the inlet, of the M
+    vertex's order (p_net 0.048 there at t = 1), is about 3 % of E'. Before the open broken
+    throats took the compliance floor from the first solve (fix hfrac/flow), the first solve
+    put the step's volume into the pores' storage and the first relaxation stalled in step 1,
+    a beam end rotated by pi against its chord. Now every relaxation reaches tol, the crack
+    grows out of its cut (measured: 114 beams, 30 bond lengths per wing, far past the M vertex's
+    12: the lattice at this size is out of that regime, examples/crack README), and the first
+    step's net pressure lies within a factor 2 of the M vertex's (measured 0.78 of it)."""
+    r = crack.kgd(4.0, 80.0, 1, str(tmp), crack.K_IC_GUIDED, steps=20, K_m=0.1)
+    h = r["history"]
+    assert r["K_m"] == pytest.approx(0.1, rel=1e-9)
+    assert h[-1]["broken"] >= 10 and h[-1]["L"] > 1.5 * 4.0
+    assert 0.5 < h[0]["p"] / h[0]["p_M"] < 2.0
+
+
 def test_kgd_with_the_calibrated_beams(tmp):
     """kgd --pot: the path and the rest of the lattice with the beams of the set calibrated to
     the paper's rock, the vertices with its E' (1.6) and K_Ic (7.95e-3, crack.LATTICES). It

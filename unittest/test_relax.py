@@ -425,9 +425,32 @@ run 0 post no
     err = lammps_error(text.format(extra=""), tmp)
     assert "stopped at residual" in err and "maxiter 1 reached" in err, err
     assert "no beam is removed from a state out of equilibrium" in err, err
+    assert "rotated by" not in err, err
     p = run_lmp(text.format(extra="unconverged continue") + 'print "broken $(f_qs)"\n', tmp)
     assert "no beam removed from it" in p.stdout
     assert "broken 0" in p.stdout    # every beam is far past eq. 3, none was removed
+
+
+def test_unconverged_relaxation_names_a_beam_end_turned_past_a_radian(tmp):
+    # a disc turned by 170 degrees after the reference state: its beam's rotation (taken in
+    # (-pi, pi]) is far past eq. 3's and near the jump of the beam's energy at pi; a relaxation
+    # that stops there says so, with the rotation (2.967 rad at the start), and not where none is past a
+    # radian (the cantilever above). It stops where its one iteration left the disc.
+    data = cantilever(tmp, 6)
+    text = header(data, bond_coeff="bond_coeff * kn 1.0 0 ratio 0.2 epsc 1e-9 0 phic 1e-9 0") + """
+group clamp id 1
+group free subtract all clamp
+run 0 post no
+set atom 6 quat 0 0 1 170
+fix qs free hfrac/relax tol 1e-10 maxiter 1
+run 0 post no
+"""
+    err = lammps_error(text, tmp)
+    assert "stopped at residual" in err and "maxiter 1 reached" in err, err
+    m = re.search(r"a beam end rotated by ([0-9.]+) rad against its chord", err)
+    assert m, err
+    # where it stopped: the one Newton step turns a disc by at most 0.1 rad (the step limit)
+    assert float(m.group(1)) == pytest.approx(170.0 * math.pi / 180.0, abs=0.11)
 
 
 def test_non_finite_force_stops(tmp):
