@@ -276,6 +276,20 @@ def test_kgd_a_decade_below_the_viscosity_regime_runs_through(tmp):
     assert 0.5 < h[0]["p"] / h[0]["p_M"] < 2.0
 
 
+def test_kgd_a_crack_short_of_its_measure_says_so(tmp, capsys):
+    """The rate set by a toughness of 2e-3, under half the path's K_Ic: the fluid's volume at the
+    end is 0.44 of the toughness run's, and the K vertex with the toughness the path propagates
+    against (about 5.6e-3, unconfined) reaches only 12 (0.002 / 0.0056)^(2/3) = 6 = 1.5 a0 (the
+    cut's first advance comes later still: measured 1.16 a0, 6 beams). The errors are measured
+    past 1.5 a0 only: none, and the run says why."""
+    r = crack.kgd(4.0, 80.0, 1, str(tmp), 0.002, steps=20)
+    err = capsys.readouterr().err
+    h = r["history"]
+    assert h[-1]["broken"] > 0 and h[-1]["L"] <= 1.5 * 4.0
+    assert "short of the 1.5 a0 past which its errors are measured" in err
+    assert r["K_prop"] is None and r["L_error_mean"] is None and r["L_error_mean_Kprop"] is None
+
+
 def test_kgd_with_the_calibrated_beams(tmp):
     """kgd --pot: the path and the rest of the lattice with the beams of the set calibrated to
     the paper's rock, the vertices with its E' (1.6) and K_Ic (7.95e-3, crack.LATTICES). It

@@ -476,12 +476,12 @@ def kgd(a0, width, seed, out, K_Ic, steps=40, K_m=None, lam=1e-8, force="cell", 
     opened = any(h["p"] > 0.0 for h in hist)
     if hist[-1]["broken"] == 0:
         print(f"kgd: no beam broke in {steps} steps (the pressure {hist[-1]['p']:.3g} stayed "
-              f"below the cut's critical one): no errors against the vertices; inject longer "
-              f"(--steps)", file=sys.stderr)
+              f"below the cut's critical one): no errors against the vertices; a larger --K "
+              f"raises the rate, which K_Ic sets", file=sys.stderr)
     elif not opened:
         print(f"kgd: the fluid's pressure stayed below the confining stress {s_yy:.3g} in all "
               f"{steps} steps (net {hist[-1]['p']:.3g} at the end): the crack did not open, no "
-              f"errors against the vertices; inject longer (--steps) or confine less "
+              f"errors against the vertices; a larger --K raises the rate, or confine less "
               f"(--confine)", file=sys.stderr)
     if L_conf > 0.5 * (tip_r + tip_l) + 1e-9:
         print(f"kgd: the confinement alone broke {len(conf_br)} of the "
@@ -502,6 +502,10 @@ def kgd(a0, width, seed, out, K_Ic, steps=40, K_m=None, lam=1e-8, force="cell", 
     # the K vertex with the initiation toughness K_Ic and with K_prop
     # (with a net pressure: a state under the confining stress is not the vertices')
     late = [h for h in hist[len(hist) // 2:] if h["L"] > 1.5 * a0 and h["p"] > 0.0]
+    if hist[-1]["broken"] > 0 and opened and hist[-1]["L"] <= 1.5 * a0:
+        print(f"kgd: the crack grew to a half-length of {hist[-1]['L'] / a0:.3g} a0 only, short "
+              f"of the 1.5 a0 past which its errors are measured: no errors against the "
+              f"vertices; a larger --K raises the rate, which K_Ic sets", file=sys.stderr)
     eL = [h["L"] / h["L_K"] - 1 for h in late]
     ep = [h["p"] / h["p_K"] - 1 for h in late]
     eLp, epp = [], []
