@@ -426,8 +426,8 @@ void FixHFRACFlow::setup(int vflag)
    closed the throat, and the relaxation under it failed (examples/crack, the calibrated beams
    at K_m 0.3: under 0.005 in step 1, a pressure force of 6.8 f_ref at the source, 660 times
    the confinement; under 0.02 in step 2, 7.2 f_ref one solve after 0.0009 f_ref, the cut shut
-   again in between). Until the run's first secant is known, the open broken throats (a cut at
-   rest: examples/crack's KGD) take it too, for the same reason: at K_m 0.1 the first solve's
+   again in between). In the fix's first step, until a secant is known, the open broken throats
+   (a cut at rest: examples/crack's KGD) take it too, for the same reason: at K_m 0.1 the first solve's
    pressure drove the first relaxation to a beam end rotated by pi against its chord, where
    the beam's energy jumps, and it stalled there (examples/crack README). beta drops out of
    the converged answer. */
@@ -438,9 +438,12 @@ void FixHFRACFlow::compliance_floor()
   const double E = bond->mean_kn();
   std::vector<double> c(nnodes, 0.0);
   bool any = false;
+  // the open ones too in the fix's first step (and its setup) while no secant is known: the
+  // cracks cut before the run (the wells have nothing broken then, and keep their answers)
+  const bool open_too = !secant_known && (first_step < 0 || update->ntimestep == first_step);
   for (int t = 0; t < nthroats; t++) {
     const bool closed = open_dir[2 * t] == 0.0 && open_dir[2 * t + 1] == 0.0;
-    if (!broken[t] || !(closed || !secant_known)) continue;
+    if (!broken[t] || !(closed || open_too)) continue;
     const Throat &th = throats[t];
     const double ct = fstore * MY_PI * th.len * th.len / (2.0 * E);
     any = true;
@@ -466,6 +469,7 @@ void FixHFRACFlow::start_here()
 
 void FixHFRACFlow::pre_force(int)
 {
+  if (first_step < 0) first_step = update->ntimestep;
   // a new time step starts from the state the last one ended in
   start_here();
   tot_step = tot;

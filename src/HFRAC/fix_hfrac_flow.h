@@ -125,6 +125,7 @@ class FixHFRACFlow : public Fix, public HFRAC_NS::RelaxListener {
   // accounts for (vf + beta (p - p_used)), and the last solve's volumes and p_used
   std::vector<double> beta, p_used, vf_acc, vf_last, p_used_last;
   bool secant_known = false;    // a secant of beta computed in this run (compliance_floor)
+  bigint first_step = -1;       // the timestep of the fix's first step (compliance_floor)
   bool secant_ok, last_solve_relaxed, couple_done;
   int couple_newton;             // Newton steps (else the plain fixed point)
   std::string mirror_group;      // mirror: discs on the line of a half-domain scene
