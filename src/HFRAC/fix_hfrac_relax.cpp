@@ -698,9 +698,9 @@ double FixHFRACRelax::largest_rotation()
     BeamInput in;
     int lo, hi;
     beam->bond_input(n, in, lo, hi);
-    const double dalpha = chord_rotation(in.rx, in.ry, in.ux0, in.uy0);
-    rot = std::max(
-        {rot, std::fabs(wrap_angle(in.dth_i - dalpha)), std::fabs(wrap_angle(in.dth_j - dalpha))});
+    BeamResult out;
+    beam_kernel(in.rx, in.ry, in.d0, in.ux0, in.uy0, in.dth_i, in.dth_j, in.c, out);
+    rot = std::max({rot, std::fabs(out.phi_i), std::fabs(out.phi_j)});
   }
   MPI_Allreduce(&rot, &all, 1, MPI_DOUBLE, MPI_MAX, world);
   return all;
