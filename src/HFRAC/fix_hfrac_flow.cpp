@@ -234,6 +234,18 @@ FixHFRACFlow::FixHFRACFlow(LAMMPS *_lmp, int narg, char **arg) :
         error->all(FLERR, iarg + 2, "Fix hfrac/flow mirror direction must be x or y, not {}",
                    arg[iarg + 2]);
       iarg++;
+    } else if (strcmp(kw, "monolithic") == 0) {
+      need(kw, 1);
+      const std::string v = arg[iarg + 1];
+      if (v == "no")
+        monolithic = MONO_NO;
+      else if (v == "rescue")
+        monolithic = MONO_RESCUE;
+      else if (v == "yes")
+        monolithic = MONO_ALWAYS;
+      else
+        error->all(FLERR, iarg + 1, "Fix hfrac/flow monolithic must be no, rescue or yes, not {}",
+                   v);
     } else if (strcmp(kw, "newton") == 0) {
       need(kw, 1);
       couple_newton = utils::logical(FLERR, arg[iarg + 1], false, lmp);
@@ -434,7 +446,7 @@ void FixHFRACFlow::setup(int vflag)
 void FixHFRACFlow::compliance_floor()
 {
   auto *bond = dynamic_cast<BondHFRACBeam *>(force->bond);
-  if (couple_tol <= 0.0 || fstore == 0.0 || !bond) return;
+  if (couple_tol <= 0.0 || fstore == 0.0 || !bond || follow_solve) return;
   const double E = bond->mean_kn();
   std::vector<double> c(nnodes, 0.0);
   bool any = false;
@@ -482,6 +494,8 @@ void FixHFRACFlow::pre_force(int)
   step_open = true;
   step_couple = 0;
   last_solve_relaxed = couple_done = false;
+  following = monolithic == MONO_ALWAYS && forceflag;
+  if (following) nfollow_steps++;
   // No Newton prediction of the coupled step here. One was tried (before the first relaxation
   // of a run, while no secant compliance is known), but its linear response needs a stiffness
   // that a run's setup does not assemble, so it silently did nothing; made to run, it took 559
@@ -1264,6 +1278,17 @@ bool FixHFRACFlow::relaxed(int k)
     check_suction();
     return dp > 0.0;    // relax once more under the last pressures (unless they are unchanged)
   }
+  if (k + 1 >= couple_max && monolithic == MONO_RESCUE && !following && forceflag) {
+    // monolithic rescue: the rest of the step relaxes with the pressures following the
+    // geometry (solve_following), from the state this sequence reached
+    following = true;
+    nfollow_steps++;
+    damp = 0.0;
+    damp_phase = acc_valid = false;
+    nback = 0;
+    seq_k0 = k_all + 1;
+    return true;
+  }
   if (k + 1 >= couple_max) {
     // Step cutting: a sequence that has not converged in maxiter solves starts again from the
     // pressures it entered with, over half its time (the rest of the step follows in further
@@ -1416,6 +1441,76 @@ void FixHFRACFlow::couple_error(int k, double dp, double db)
 }
 
 /* ----------------------------------------------------------------------
+   Monolithic relaxation (keyword monolithic; doc: Monolithic). The split above solves the
+   flow at a geometry and relaxes the network under the resulting pressures held fixed; where
+   the network under a fixed pressure has two equilibria (a throat shut under one pressure
+   and wide open under a slightly lower one) and the coupled answer lies between them, held
+   only by the fluid's volume, no sequence reaches it. Here the relaxation's unknowns carry
+   the flow with them: every force evaluation solves the flow at the present geometry
+   (solve_following: the fracture volumes of the discs' positions, no secant), and each Newton
+   step of fix hfrac/relax solves (K - W P) du = F, W the pressure forces of a pressure change
+   and P = -A^-1 dR/du the pressures' response to the displacements (dR: the open throats'
+   volumes and fluxes, residual_change), by du = du0 + K^-1 W dp with du0 = K^-1 F and
+   (I - P K^-1 W) dp = P du0 solved by GMRES in the pressures (step_force), each of its
+   iterations one linear response of the network and one flow solve, as the coupling's Newton
+   products.
+------------------------------------------------------------------------- */
+
+void FixHFRACFlow::solve_following()
+{
+  if (!built) return;
+  update_apertures();
+  if (following_solved && aperture == follow_b && open_dir == follow_dir) return;
+  // the coupling's secants and their history are the split's: kept out of these solves
+  std::vector<double> beta_kept(nnodes, 0.0);
+  const std::vector<double> vf_last_kept = vf_last, p_used_last_kept = p_used_last;
+  beta.swap(beta_kept);
+  const bool secant_kept = secant_ok, damping_kept = damping;
+  secant_ok = damping = false;
+  follow_solve = true;
+  solve();
+  follow_solve = false;
+  beta.swap(beta_kept);
+  secant_ok = secant_kept;
+  damping = damping_kept;
+  vf_last = vf_last_kept;
+  p_used_last = p_used_last_kept;
+  follow_b = aperture;
+  follow_dir = open_dir;
+  following_solved = true;
+  nfollow_solves++;
+}
+
+bool FixHFRACFlow::step_force(const std::vector<double> &du0, std::vector<double> &df)
+{
+  HFRAC_NS::Relaxer *relaxer = HFRAC_NS::find_relaxer(modify);
+  if (!following || !relaxer || !forceflag || !built) return false;
+  solve_following();    // A and p of the present geometry (as a rule the last solve's)
+  const double dt = dt_flow;
+  std::vector<tagint> need;
+  std::vector<int> loaded;
+  response_discs(need, loaded);
+  if (need.empty()) return false;    // no open throat: the pressures do not follow du
+  std::vector<double> dr(nnodes, 0.0), rhs, fall, du, dp;
+  residual_change(du0, dt, dr);
+  apply_inverse(dr, rhs);
+  for (double &e : rhs) e = -e;    // P du0
+  auto op = [&](const std::vector<double> &v, std::vector<double> &out) {
+    change_force(loaded, v, fall);
+    if (!relaxer->linear_response(fall, du, &need)) return false;
+    std::vector<double> r(nnodes, 0.0);
+    residual_change(du, dt, r);
+    apply_inverse(r, out);
+    for (int n = 0; n < nnodes; n++) out[n] += v[n];
+    return true;
+  };
+  if (!gmres(op, rhs, dp)) return false;
+  nfollow_newton++;
+  change_force(loaded, dp, df);
+  return true;
+}
+
+/* ----------------------------------------------------------------------
    Newton step of the coupling. The solve after a relaxation is a map x -> G(x) from the
    pressures x the geometry is in equilibrium with to new ones; its fixed point is the coupled
    answer. Its derivative needs the network's response to a pressure change v: forces
@@ -1435,39 +1530,36 @@ static constexpr double NEWTON_REACH = 4.0;
 static constexpr double NEWTON_SCALE = 0.25;
 static constexpr int NEWTON_FLOOR = 10;    // most candidates of the floor in a Newton step
 
-void FixHFRACFlow::newton_step(const std::vector<double> &x)
+// A^-1 w, A the scaled matrix of the last solve (w and out replicated, by node)
+void FixHFRACFlow::apply_inverse(const std::vector<double> &w, std::vector<double> &out)
 {
-  HFRAC_NS::Relaxer *relaxer = HFRAC_NS::find_relaxer(modify);
-  if (!relaxer || !forceflag) return;
-  const double dt = dt_flow;
-  const tagint ntag = sample_ptr.size() - 2;
+  const int nrow = iupper - ilower + 1;
+  std::vector<double> b(nrow), y(nrow, 0.0), mine(nrow);
+  for (int r = 0; r < nrow; r++) {
+    const int n = node_of_row[ilower + r];
+    b[r] = w[n] / std::sqrt(diag_last[n]);
+  }
+  int its;
+  double rr;
+  std::string msg;
+  solve_scaled(b, y, its, rr, msg);
+  for (int r = 0; r < nrow; r++) mine[r] = y[r] / std::sqrt(diag_last[node_of_row[ilower + r]]);
+  const auto all = allgatherv(mine, MPI_DOUBLE, world);
+  out.assign(nnodes, 0.0);
+  for (int r = 0; r < nrows; r++) out[node_of_row[r]] = all[r];
+}
 
-  // A^-1 w, A the scaled matrix of the last solve
-  auto inverse = [&](const std::vector<double> &w, std::vector<double> &out) {
-    const int nrow = iupper - ilower + 1;
-    std::vector<double> b(nrow), y(nrow, 0.0), mine(nrow);
-    for (int r = 0; r < nrow; r++) {
-      const int n = node_of_row[ilower + r];
-      b[r] = w[n] / std::sqrt(diag_last[n]);
-    }
-    int its;
-    double rr;
-    std::string msg;
-    solve_scaled(b, y, its, rr, msg);
-    for (int r = 0; r < nrow; r++) mine[r] = y[r] / std::sqrt(diag_last[node_of_row[ilower + r]]);
-    const auto all = allgatherv(mine, MPI_DOUBLE, world);
-    out.assign(nnodes, 0.0);
-    for (int r = 0; r < nrows; r++) out[node_of_row[r]] = all[r];
-  };
-  // (I - G') v; the response is read at the discs of the open broken throats only
-  std::vector<double> floc(2 * (ntag + 1)), fall(floc.size()), du;
-  std::vector<tagint> need;
+// the discs of the open broken throats (where a response is read), and my discs whose force
+// stencil reaches an unknown of the system (every node with matrix flow, else the fractures'
+// nodes: a pressure change elsewhere is 0 and gives them no force)
+void FixHFRACFlow::response_discs(std::vector<tagint> &need, std::vector<int> &loaded) const
+{
+  const tagint ntag = sample_ptr.size() - 2;
+  need.clear();
   for (int t = 0; t < nthroats; t++)
     if (broken[t] && (open_dir[2 * t] != 0.0 || open_dir[2 * t + 1] != 0.0))
       need.push_back(throats[t].ti), need.push_back(throats[t].tj);
-  // v is 0 off the unknowns (every node with matrix flow, else the fractures' nodes): the discs
-  // whose force stencil reaches none of them get no force
-  std::vector<int> loaded;
+  loaded.clear();
   for (int i = 0; i < atom->nlocal; i++) {
     const tagint t = atom->tag[i];
     if (t > ntag || !(atom->mask[i] & groupbit) || atom->nspecial[i][0] == 0) continue;
@@ -1477,83 +1569,123 @@ void FixHFRACFlow::newton_step(const std::vector<double> &x)
       reach = force_node[k] >= 0 && row_of_node[force_node[k]] >= 0;
     if (reach) loaded.push_back(i);
   }
-  bool ok = true;
-  auto op = [&](const std::vector<double> &v, std::vector<double> &out) {
-    std::fill(floc.begin(), floc.end(), 0.0);
-    for (int i : loaded) disc_force(atom->tag[i], &v, &floc[2 * atom->tag[i]]);
-    MPI_Allreduce(floc.data(), fall.data(), floc.size(), MPI_DOUBLE, MPI_SUM, world);
-    ok = ok && relaxer->linear_response(fall, du, &need);
-    std::vector<double> dr(nnodes, 0.0);
-    for (int n = 0; n < nnodes; n++) dr[n] = -beta[n] * v[n] / dt;
-    if (ok)
-      for (int t = 0; t < nthroats; t++) {
-        if (!broken[t] || (open_dir[2 * t] == 0.0 && open_dir[2 * t + 1] == 0.0)) continue;
-        const Throat &th = throats[t];
-        const double db = open_dir[2 * t] * (du[2 * th.tj] - du[2 * th.ti]) +
-            open_dir[2 * t + 1] * (du[2 * th.tj + 1] - du[2 * th.ti + 1]);
-        const double dv = fstore * db * th.len / dt;
-        const double b = aperture[t];
-        // a throat held open at a loose disc: its conductance does not follow the opening
-        const double dT = !b_loose.empty() && b_loose[t] > b
-            ? 0.0
-            : (lambda / kmatrix) * 3.0 * b * b / (12.0 * th.len) * db;
-        if (th.b == NOFLOW) continue;
-        const double po = th.b >= 0 ? p[th.b] : bnds[FIXED - th.b].value;
-        const double dflux = dT * (p[th.a] - po);
-        if (th.b >= 0) {
-          dr[th.a] += 0.5 * dv + dflux;
-          dr[th.b] += 0.5 * dv - dflux;
-        } else
-          dr[th.a] += dv + dflux;
-      }
-    inverse(dr, out);
-    for (int n = 0; n < nnodes; n++) out[n] += v[n];
-  };
+}
 
-  const int n = nnodes, m = NEWTON_KRYLOV;
+// the pressure forces of a pressure change v (by node) on the loaded discs, by tag, summed
+// over the ranks
+void FixHFRACFlow::change_force(const std::vector<int> &loaded, const std::vector<double> &v,
+                                std::vector<double> &f) const
+{
+  const tagint ntag = sample_ptr.size() - 2;
+  std::vector<double> floc(2 * (ntag + 1), 0.0);
+  for (int i : loaded) disc_force(atom->tag[i], &v, &floc[2 * atom->tag[i]]);
+  f.resize(floc.size());
+  MPI_Allreduce(floc.data(), f.data(), floc.size(), MPI_DOUBLE, MPI_SUM, world);
+}
+
+// the change of the flow equations' residual, dr (by node, added to), of the disc
+// displacements du (by tag): the open broken throats' fracture volumes (their rate over dt)
+// and cubic-law fluxes, at the present pressures
+void FixHFRACFlow::residual_change(const std::vector<double> &du, double dt,
+                                   std::vector<double> &dr) const
+{
+  for (int t = 0; t < nthroats; t++) {
+    if (!broken[t] || (open_dir[2 * t] == 0.0 && open_dir[2 * t + 1] == 0.0)) continue;
+    const Throat &th = throats[t];
+    const double db = open_dir[2 * t] * (du[2 * th.tj] - du[2 * th.ti]) +
+        open_dir[2 * t + 1] * (du[2 * th.tj + 1] - du[2 * th.ti + 1]);
+    const double dv = fstore * db * th.len / dt;
+    const double b = aperture[t];
+    // a throat held open at a loose disc: its conductance does not follow the opening
+    const double dT = !b_loose.empty() && b_loose[t] > b
+        ? 0.0
+        : (lambda / kmatrix) * 3.0 * b * b / (12.0 * th.len) * db;
+    if (th.b == NOFLOW) continue;
+    const double po = th.b >= 0 ? p[th.b] : bnds[FIXED - th.b].value;
+    const double dflux = dT * (p[th.a] - po);
+    if (th.b >= 0) {
+      dr[th.a] += 0.5 * dv + dflux;
+      dr[th.b] += 0.5 * dv - dflux;
+    } else
+      dr[th.a] += dv + dflux;
+  }
+}
+
+// GMRES on op(d) = rhs from d = 0 (replicated vectors, at most NEWTON_KRYLOV iterations, to
+// NEWTON_RTOL of rhs); false without an answer or when op fails
+bool FixHFRACFlow::gmres(
+    const std::function<bool(const std::vector<double> &, std::vector<double> &)> &op,
+    const std::vector<double> &rhs, std::vector<double> &d)
+{
+  const int n = rhs.size(), m = NEWTON_KRYLOV;
   auto dot = [&](const std::vector<double> &a, const std::vector<double> &b) {
     double s = 0.0;
     for (int q = 0; q < n; q++) s += a[q] * b[q];
     return s;
   };
-  // GMRES on (I - G') d = rhs from d = 0; false without an answer
-  auto gmres = [&](const std::vector<double> &rhs, std::vector<double> &d) {
-    d.assign(n, 0.0);
-    const double beta0 = std::sqrt(dot(rhs, rhs));
-    if (!(beta0 > 0.0)) return false;
-    std::vector<std::vector<double>> V(1, rhs);
-    for (double &e : V[0]) e /= beta0;
-    Eigen::MatrixXd H = Eigen::MatrixXd::Zero(m + 1, m);
-    std::vector<double> w;
-    int k = 0;
-    double res = beta0;
-    Eigen::VectorXd y;
-    for (; k < m && res > NEWTON_RTOL * beta0; k++) {
-      op(V[k], w);
-      if (!ok) return false;
-      for (int j = 0; j <= k; j++) {    // modified Gram-Schmidt
-        H(j, k) = dot(w, V[j]);
-        for (int q = 0; q < n; q++) w[q] -= H(j, k) * V[j][q];
-      }
-      H(k + 1, k) = std::sqrt(dot(w, w));
-      // the least-squares residual of the Hessenberg system
-      Eigen::VectorXd g = Eigen::VectorXd::Zero(k + 2);
-      g[0] = beta0;
-      y = H.topLeftCorner(k + 2, k + 1).colPivHouseholderQr().solve(g);
-      res = (g - H.topLeftCorner(k + 2, k + 1) * y).norm();
-      if (!(H(k + 1, k) > 1e-14 * beta0)) {
-        k++;
-        break;
-      }
-      for (double &e : w) e /= H(k + 1, k);
-      V.push_back(w);
+  d.assign(n, 0.0);
+  const double beta0 = std::sqrt(dot(rhs, rhs));
+  if (!(beta0 > 0.0)) return false;
+  std::vector<std::vector<double>> V(1, rhs);
+  for (double &e : V[0]) e /= beta0;
+  Eigen::MatrixXd H = Eigen::MatrixXd::Zero(m + 1, m);
+  std::vector<double> w;
+  int k = 0;
+  double res = beta0;
+  Eigen::VectorXd y;
+  for (; k < m && res > NEWTON_RTOL * beta0; k++) {
+    if (!op(V[k], w)) return false;
+    for (int j = 0; j <= k; j++) {    // modified Gram-Schmidt
+      H(j, k) = dot(w, V[j]);
+      for (int q = 0; q < n; q++) w[q] -= H(j, k) * V[j][q];
     }
-    newton_krylov += k;
-    if (k == 0 || !y.allFinite()) return false;
-    for (int j = 0; j < k; j++)
-      for (int q = 0; q < n; q++) d[q] += y[j] * V[j][q];
+    H(k + 1, k) = std::sqrt(dot(w, w));
+    // the least-squares residual of the Hessenberg system
+    Eigen::VectorXd g = Eigen::VectorXd::Zero(k + 2);
+    g[0] = beta0;
+    y = H.topLeftCorner(k + 2, k + 1).colPivHouseholderQr().solve(g);
+    res = (g - H.topLeftCorner(k + 2, k + 1) * y).norm();
+    if (!(H(k + 1, k) > 1e-14 * beta0)) {
+      k++;
+      break;
+    }
+    for (double &e : w) e /= H(k + 1, k);
+    V.push_back(w);
+  }
+  newton_krylov += k;
+  if (k == 0 || !y.allFinite()) return false;
+  for (int j = 0; j < k; j++)
+    for (int q = 0; q < n; q++) d[q] += y[j] * V[j][q];
+  return true;
+}
+
+void FixHFRACFlow::newton_step(const std::vector<double> &x)
+{
+  HFRAC_NS::Relaxer *relaxer = HFRAC_NS::find_relaxer(modify);
+  if (!relaxer || !forceflag) return;
+  const double dt = dt_flow;
+  auto inverse = [&](const std::vector<double> &w, std::vector<double> &out) {
+    apply_inverse(w, out);
+  };
+  // (I - G') v; the response is read at the discs of the open broken throats only
+  std::vector<double> fall, du;
+  std::vector<tagint> need;
+  std::vector<int> loaded;
+  response_discs(need, loaded);
+  auto op = [&](const std::vector<double> &v, std::vector<double> &out) {
+    change_force(loaded, v, fall);
+    if (!relaxer->linear_response(fall, du, &need)) return false;
+    std::vector<double> dr(nnodes, 0.0);
+    for (int n = 0; n < nnodes; n++) dr[n] = -beta[n] * v[n] / dt;
+    residual_change(du, dt, dr);
+    inverse(dr, out);
+    for (int n = 0; n < nnodes; n++) out[n] += v[n];
     return true;
   };
+  auto gmres = [&](const std::vector<double> &rhs, std::vector<double> &d) {
+    return this->gmres(op, rhs, d);
+  };
+  const int n = nnodes;
   std::vector<double> f(n), d;
   for (int q = 0; q < n; q++) f[q] = p[q] - x[q];
   if (!gmres(f, d)) return;
@@ -1918,6 +2050,7 @@ int FixHFRACFlow::cavitation_update(const std::vector<double> &tdiag)
 
 void FixHFRACFlow::solve()
 {
+  following_solved = false;
   const double dt = dt_flow;
   time = time_start + dt;
   double t0 = MPI_Wtime();
@@ -2590,6 +2723,7 @@ void FixHFRACFlow::post_force(int)
     memory->create(peratom, nmax_atom, 5, "hfrac/flow:peratom");
     array_atom = peratom;
   }
+  if (following) solve_following();
   double **f = atom->f;
   const tagint ntag = sample_ptr.size() - 2;
   // The pressure at a disc, its gradient and its pressure force depend on the pressures alone
@@ -2677,6 +2811,14 @@ void FixHFRACFlow::post_run()
                    npin, p_cav, vol, tot.fracture + vol, newton_floor, cav_most, cav_kept,
                    cav_kept_void);
   }
+  if (monolithic != MONO_NO && comm->me == 0)
+    utils::logmesg(lmp,
+                   "fix hfrac/flow: monolithic {}: {} steps relaxed with the pressures "
+                   "following the geometry, {} flow solves in their force evaluations, {} "
+                   "coupled Newton steps\n",
+                   monolithic == MONO_ALWAYS ? "yes" : "rescue", nfollow_steps, nfollow_solves,
+                   nfollow_newton);
+  nfollow_steps = nfollow_solves = nfollow_newton = 0;
   if (loose_open && comm->me == 0)
     utils::logmesg(lmp,
                    "fix hfrac/flow: loose open: {} broken throats at discs of loose pieces "

@@ -18,6 +18,7 @@ FixStyle(hfrac/flow,FixHFRACFlow);
 #include "hfrac_listener.h"
 
 #include <array>
+#include <functional>
 #include <map>
 #include <memory>
 #include <string>
@@ -28,7 +29,7 @@ namespace HFRAC_NS {
   class LinearSolver;
 }
 
-class FixHFRACFlow : public Fix, public HFRAC_NS::RelaxListener {
+class FixHFRACFlow : public Fix, public HFRAC_NS::RelaxListener, public HFRAC_NS::GeometryLoad {
  public:
   FixHFRACFlow(class LAMMPS *, int, char **);
   ~FixHFRACFlow() override;
@@ -43,6 +44,8 @@ class FixHFRACFlow : public Fix, public HFRAC_NS::RelaxListener {
   double memory_usage() override;
   void beam_removed(tagint lo, tagint hi) override;
   bool relaxed(int k) override;
+  bool follows() const override { return following; }
+  bool step_force(const std::vector<double> &du0, std::vector<double> &df) override;
   void end_of_step() override;
   void post_run() override;
 
@@ -138,6 +141,25 @@ class FixHFRACFlow : public Fix, public HFRAC_NS::RelaxListener {
   bigint newton_floor;              // candidates of the floor in Newton steps
   bigint newton_fixed;              // and replaced by the plain fixed point
   void newton_step(const std::vector<double> &x);
+  // the pieces of the coupling's linearisation (newton_step, step_force)
+  void apply_inverse(const std::vector<double> &w, std::vector<double> &out);
+  void response_discs(std::vector<tagint> &need, std::vector<int> &loaded) const;
+  void change_force(const std::vector<int> &loaded, const std::vector<double> &v,
+                    std::vector<double> &f) const;
+  void residual_change(const std::vector<double> &du, double dt, std::vector<double> &dr) const;
+  bool gmres(const std::function<bool(const std::vector<double> &, std::vector<double> &)> &op,
+             const std::vector<double> &rhs, std::vector<double> &d);
+  // monolithic (keyword): the relaxations of a step follow the pressures, each force
+  // evaluation with the flow solved at the present geometry (GeometryLoad): NO, RESCUE (from
+  // a sequence that reached its maxiter on, for the rest of the step) or ALWAYS
+  enum { MONO_NO, MONO_RESCUE, MONO_ALWAYS };
+  int monolithic = MONO_NO;
+  bool following = false;           // in this step
+  bool following_solved = false;    // the last solve was at follow_b, follow_dir
+  bool follow_solve = false;        // solve() is called by solve_following
+  std::vector<double> follow_b, follow_dir;
+  bigint nfollow_steps = 0, nfollow_solves = 0, nfollow_newton = 0;    // in this run
+  void solve_following();
   // backtracking of the coupling iteration: merit of the last solve's entry state, the last
   // accepted state and its merit, the step from it and the fraction of it now tried
   double entry_merit = 0.0, acc_merit = 0.0, back_lambda = 1.0;

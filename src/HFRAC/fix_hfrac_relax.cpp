@@ -311,6 +311,9 @@ void FixHFRACRelax::init()
   if (atom->tag_enable == 0 || !atom->map_style)
     error->all(FLERR, "Fix hfrac/relax requires atom IDs and an atom map");
   if (domain->triclinic) error->all(FLERR, "Fix hfrac/relax does not support triclinic boxes");
+  load = nullptr;    // a load that follows the geometry (hfrac_listener.h), the first one
+  for (auto *ifix : modify->get_fix_list())
+    if (auto *l = dynamic_cast<GeometryLoad *>(ifix); l && !load) load = l;
   for (auto &ifix : modify->get_fix_list())
     if (ifix != this && ifix->igroup == igroup && ifix->time_integrate)
       error->all(FLERR, "Fix hfrac/relax group must not also be integrated by fix {} {}", ifix->id,
@@ -1102,6 +1105,11 @@ int FixHFRACRelax::relax_newton()
     if (status == 2)
       error->all(FLERR, Error::NOLASTLINE, "Fix hfrac/relax: Newton step is not finite");
     MPI_Bcast(duvec.data(), 3 * nmobile, MPI_DOUBLE, 0, world);
+    // a load that follows the geometry (fix hfrac/flow monolithic): the step of the coupled
+    // tangent. Its forces change within the relaxation, so no step is judged by the potential
+    const bool follow = load && load->follows();
+    if (follow && coupled_step(duvec) && me == 0)
+      du = Eigen::Map<Eigen::VectorXd>(duvec.data(), 3 * nmobile);
 
     // Apply the step, limited to a fifth of a bond length and 0.1 rad (a softened or
     // disconnected part can make the linear step huge), halved while the residual does not fall.
@@ -1125,9 +1133,9 @@ int FixHFRACRelax::relax_newton()
     const bool creeping = ncreep >= NCREEP;
     std::vector<double> du_newton;
     if (creeping) du_newton = duvec;
-    int accepted = creeping
-        ? 0
-        : line_search(duvec, resid, fdu > 0.0 ? NHALF : NHALF_ASCENT, assemble, energy_mode);
+    int accepted = creeping ? 0
+                            : line_search(duvec, resid, fdu > 0.0 ? NHALF : NHALF_ASCENT, assemble,
+                                          energy_mode && !follow);
     // A Newton step of a matrix assembled at an earlier state that finds no decrease: the
     // tangent is assembled here and the step tried again before any damping. Measured on the
     // compression test (examples/uniaxial, seed 5, tethered, step 45): after two steps that
@@ -1161,7 +1169,7 @@ int FixHFRACRelax::relax_newton()
       MPI_Bcast(&ok, 1, MPI_INT, 0, world);
       if (ok) {
         MPI_Bcast(duvec.data(), 3 * nmobile, MPI_DOUBLE, 0, world);
-        accepted = line_search(duvec, resid, NHALF, assemble, true);
+        accepted = line_search(duvec, resid, NHALF, assemble, !follow);
         nflipped++;
         if (accepted) energy_mode = damped_step = true;
       }
@@ -1176,13 +1184,13 @@ int FixHFRACRelax::relax_newton()
       MPI_Bcast(&ok, 1, MPI_INT, 0, world);
       if (!ok) continue;
       MPI_Bcast(duvec.data(), 3 * nmobile, MPI_DOUBLE, 0, world);
-      accepted = line_search(duvec, resid, NHALF_DAMPED, assemble, true);
+      accepted = line_search(duvec, resid, NHALF_DAMPED, assemble, !follow);
       ndamped++;
       if (accepted) energy_mode = damped_step = true;
     }
     if (!accepted && creeping)    // no damped step found a decrease: the Newton step after all
-      accepted =
-          line_search(du_newton, resid, fdu > 0.0 ? NHALF : NHALF_ASCENT, assemble, energy_mode);
+      accepted = line_search(du_newton, resid, fdu > 0.0 ? NHALF : NHALF_ASCENT, assemble,
+                             energy_mode && !follow);
     ncreep = (accepted && !damped_step && resid > CREEP * resid_in) ? ncreep + 1 : 0;
     if (!accepted) {
       stalled = true;
@@ -1199,6 +1207,51 @@ int FixHFRACRelax::relax_newton()
   step_linear = stats[0];
   step_factor = stats[1];
   return it;
+}
+
+/* The Newton step with a load that follows the geometry (GeometryLoad): du0 = K^-1 F in, on
+   every rank, and du0 + K^-1 df out, df the load's change along the coupled step; false, and
+   du0 left as it is, where the load has none. */
+bool FixHFRACRelax::coupled_step(std::vector<double> &duvec)
+{
+  const tagint ntag = (tagint) mobile_index.size() - 1;
+  std::vector<double> a(2 * (ntag + 1), 0.0), df;
+  for (tagint t = 0; t <= ntag; t++) {
+    const int k = mobile_index[t];
+    if (k < 0) continue;
+    a[2 * t] = duvec[3 * k];
+    a[2 * t + 1] = duvec[3 * k + 1];
+  }
+  if (!load->step_force(a, df)) return false;
+  // the normal component of a disc on a mirror line is out of the system (assemble_local)
+  std::vector<int> sym_loc(sym_groupbit ? ntag + 1 : 0, 0), sym(sym_loc.size(), 0);
+  if (sym_groupbit) {
+    for (int i = 0; i < atom->nlocal; i++)
+      if (atom->mask[i] & sym_groupbit) sym_loc[atom->tag[i]] = 1;
+    MPI_Reduce(sym_loc.data(), sym.data(), ntag + 1, MPI_INT, MPI_MAX, 0, world);
+  }
+  int status = 0;
+  if (comm->me == 0) {
+    Eigen::VectorXd rhs = Eigen::VectorXd::Zero(3 * nmobile), dc(3 * nmobile);
+    for (tagint t = 0; t <= ntag && 2 * t + 1 < (tagint) df.size(); t++) {
+      const int k = mobile_index[t];
+      if (k < 0) continue;
+      rhs[3 * k] = df[2 * t];
+      rhs[3 * k + 1] = df[2 * t + 1];
+      if (!sym.empty() && sym[t]) rhs[3 * k + sym_dir] = 0.0;
+    }
+    const double t1 = platform::walltime();
+    status = solver->solve(rhs, dc, 1e-10 * rhs.norm(), refactor_iters, step_linear, step_factor);
+    timing[T_SOLVE] += platform::walltime() - t1;
+    if (status == 0 && dc.allFinite())
+      Eigen::Map<Eigen::VectorXd>(duvec.data(), 3 * nmobile) += dc;
+    else
+      status = 1;
+  }
+  MPI_Bcast(&status, 1, MPI_INT, 0, world);
+  if (status) return false;
+  MPI_Bcast(duvec.data(), 3 * nmobile, MPI_DOUBLE, 0, world);
+  return true;
 }
 
 /* The step s du along du (Newton's layout: 3 per mobile disc), s from the step limit down by

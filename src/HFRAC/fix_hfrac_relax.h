@@ -137,6 +137,8 @@ class FixHFRACRelax : public Fix, public HFRAC_NS::Relaxer {
   double largest_rotation();
   void rotate(int i, double dtheta);
   int relax_newton();
+  HFRAC_NS::GeometryLoad *load = nullptr;    // a load that follows the geometry, or null
+  bool coupled_step(std::vector<double> &duvec);
   int line_search(const std::vector<double> &du, double &resid, int nhalf, int &assemble,
                   bool energy = false);
   double e_int;                 // this rank's beam and contact energy at the last evaluation

@@ -44,6 +44,20 @@ namespace HFRAC_NS {
     virtual bool is_loose(tagint tag) const = 0;
   };
 
+  // A load that follows the geometry within a relaxation (fix hfrac/flow's monolithic
+  // relaxation: its pressures solved again at every force evaluation, so the forces it adds
+  // are those of the coupled answer at the present positions). While follows() is true, fix
+  // hfrac/relax (method newton) adds to each Newton step du0 = K^-1 F the response to the
+  // load's linearised change along the whole step: step_force(du0, df) returns the force
+  // change df with which du = du0 + K^-1 df solves (K - dF_load/du) du = F (du0 and df by tag,
+  // x and y of tag t at 2 t and 2 t + 1, the same on every rank); false where it has none.
+  class GeometryLoad {
+   public:
+    virtual ~GeometryLoad() noexcept(false) = default;
+    virtual bool follows() const = 0;
+    virtual bool step_force(const std::vector<double> &du0, std::vector<double> &df) = 0;
+  };
+
   // the fix that offers the linear response and the loose pieces (fix hfrac/relax), or null
   inline Relaxer *find_relaxer(Modify *modify)
   {
