@@ -103,6 +103,8 @@ def test_well_at_ten_and_twenty_times_its_rate(tmp, seed, q, steps):
 
 
 def test_well_at_ten_times_its_rate_needs_the_floor(tmp):
+    # (the split alone, fix hfrac/flow monolithic no; with the default rescue the run goes on,
+    # the test after this one)
     # without the floor the crack's pores are sucked to a suction (the warning: 0.41 times the
     # largest pressure), and the run stops in step 1. Before the relaxation's damped steps
     # after creeping Newton steps (doc: fix hfrac/relax), the coupling's iterates pushed a disc
@@ -116,7 +118,7 @@ def test_well_at_ten_times_its_rate_needs_the_floor(tmp):
     # Newton steps (to 4e-12) were refused on the rounding of the potential, until the line
     # search judged by the potential only above that rounding (doc: fix hfrac/relax)
     with pytest.raises(RuntimeError) as e:
-        verify.balance(str(tmp), seed=3, q=1.5e-3, steps=2, name="nofloor", cav="no")
+        verify.balance(str(tmp), seed=3, q=1.5e-3, steps=2, name="nofloor", cav="no", mono="no")
     assert re.search(r"(relaxation|coupling with the relaxation did not converge) at step 1",
                      str(e.value))
     assert "suction of" in str(e.value)
@@ -128,6 +130,47 @@ def test_well_at_ten_times_its_rate_needs_the_floor(tmp):
     assert m, str(e.value)
     count, solves, bmin, bmax = int(m[1]), int(m[2]), float(m[3]), float(m[4])
     assert count > solves / 2 and bmax > 10 * bmin, m[0]
+
+
+def test_monolithic_relaxation_runs_where_the_split_swings(tmp):
+    # the case above (in.well at 10 times its rate without the cavitation floor, packing 3):
+    # the split stops in step 1 after its 6 cuts, a throat swinging between shut and open.
+    # With fix hfrac/flow monolithic the relaxation's pressures follow the geometry (doc:
+    # Monolithic): rescue (from the sequence that spent maxiter on) and yes (every relaxation)
+    # both run through, and reach the same coupled answer: the same beams in the same order
+    # (measured 145), the wellbore pressures equal to the coupling's tolerance (couple tol 1e-6
+    # of the largest pressure; measured 2e-9). yes solves the flow at each step's final
+    # geometry, so its balance with the geometry is the solve's rounding (measured 2e-15;
+    # the split's is about couple tol), and each coupling sequence is the one solve that checks
+    # it
+    yes = verify.balance(str(tmp), seed=3, q=1.5e-3, steps=2, name="yes", cav="no", mono="yes")
+    rescue = verify.balance(str(tmp), seed=3, q=1.5e-3, steps=2, name="rescue", cav="no",
+                            mono="rescue")
+    assert yes["broken"] >= 100 and yes["breaks"] == rescue["breaks"], (yes["broken"],
+                                                                         rescue["broken"])
+    p_yes, p_rescue = np.array(yes["p_well"]), np.array(rescue["p_well"])
+    assert np.allclose(p_yes, p_rescue, rtol=0, atol=1e-5 * p_yes.max()), (p_yes, p_rescue)
+    assert yes["max_geo_error"] < 1e-12 and yes["couple_most"] == 1, yes
+    log = open(tmp / "rescue" / "log.lammps").read()
+    m = re.search(r"monolithic rescue: (\d+) steps relaxed with the pressures following", log)
+    assert m and int(m[1]) >= 1, log[-2000:]
+
+
+def test_monolithic_falls_back_to_the_split_where_its_relaxation_stops(tmp):
+    # in.well at 20 times its rate on packing 4, 60 steps: a relaxation of monolithic yes stops
+    # above tol in step 1 (a disc held by one beam under 11.6 f_ref of pressure force, where
+    # the damped steps, which do not see the flow, find no decrease); it is relaxed again under
+    # the pressures held fixed and the step goes on with the split. The run breaks the same
+    # beams in the same order as the split alone (measured 349), and the balance with the
+    # geometry stays at the coupling's tolerance (the split's 1e-8)
+    yes = verify.balance(str(tmp), seed=4, q=3e-3, steps=60, name="yes", mono="yes")
+    split = verify.balance(str(tmp), seed=4, q=3e-3, steps=60, name="no", mono="no")
+    assert yes["breaks"] == split["breaks"] and yes["broken"] >= 300, (yes["broken"],
+                                                                       split["broken"])
+    assert yes["max_geo_error"] < 1e-6, yes
+    log = open(tmp / "yes" / "log.lammps").read()
+    m = re.search(r"(\d+) relaxations that stopped above tol and were relaxed again", log)
+    assert m and int(m[1]) >= 1, log[-2000:]
 
 
 def test_confined_well_holds_the_stress_while_fracturing(tmp):
@@ -405,6 +448,8 @@ def test_pores_from_bonds_match_file(tmp):
     ("fix f all hfrac/flow newton maybe", "Expected boolean parameter instead of 'maybe'"),
     ("fix f all hfrac/flow force maybe", "Fix hfrac/flow force must be yes, no or cell, not maybe"),
     ("fix f all hfrac/flow loose free", "Fix hfrac/flow loose must be wall or open, not free"),
+    ("fix f all hfrac/flow monolithic maybe",
+     "Fix hfrac/flow monolithic must be no, rescue or yes, not maybe"),
     ("fix f all hfrac/flow matrix maybe", "Expected boolean parameter instead of 'maybe'"),
     ("fix f all hfrac/flow matrix no boundary r rate 1\nrun 1", "with matrix no the wellbore"),
     ("fix f all hfrac/flow matrix no boundary r pressure 0\nrun 0", "no node is reachable by fluid"),

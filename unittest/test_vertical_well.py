@@ -263,14 +263,19 @@ def test_a_relaxation_that_crept_converges_with_a_new_matrix(tmp_path):
 
 @pytest.fixture(scope="module")
 def s3(tmp_path_factory):
-    """The high case on the 100 x 100 packing seed 3 to step 34 (about 35 s), with couple
-    maxiter 100 (the default) and 400."""
+    """The high case on the 100 x 100 packing seed 3 to step 34 (about 35 s each), with the
+    split alone (fix hfrac/flow monolithic no) at couple maxiter 100 (the default) and 400,
+    and with the default monolithic rescue at maxiter 100."""
     top = str(tmp_path_factory.mktemp("s3"))
     runs = {}
     for mi in (100, 400):
         out = os.path.join(top, f"s3_{mi}")
-        vertical.run_case(out, "high", 100.0, 3, steps=34, extra={"couple": f"1e-6 {mi}"})
+        vertical.run_case(out, "high", 100.0, 3, steps=34,
+                          extra={"couple": f"1e-6 {mi}", "mono": "no"})
         runs[mi] = out
+    out = os.path.join(top, "s3_rescue")
+    vertical.run_case(out, "high", 100.0, 3, steps=34)
+    runs["rescue"] = out
     return runs
 
 
@@ -312,6 +317,27 @@ def test_a_stalled_coupling_starts_again_and_converges(s3):
     assert np.max(np.abs(inj - stored - frac)) <= 1e-9 * inj.max()
 
 
+def test_the_monolithic_rescue_gives_the_answer_of_the_whole_step(s3):
+    """With the default monolithic rescue the sequence of step 31 that spends maxiter 100
+    solves is not cut: the rest of the step relaxes with the pressures following the geometry
+    (doc fix_hfrac_flow: Monolithic), and the step ends at the coupled answer of the whole step,
+    which the split reaches with maxiter 400: the same beams in the same order, and wellbore
+    pressures equal to the coupling's tolerance (couple tol 1e-6 of the largest pressure)."""
+    out, ref_out = s3["rescue"], s3[400]
+    with open(os.path.join(out, "log.lammps")) as f:
+        log = f.read()
+    m = re.findall(r"monolithic rescue: (\d+) steps relaxed with the pressures following", log)
+    assert m and int(m[-1]) >= 1 and log_counts(out)["cuts"] == 0, log[-2000:]
+    b1 = fracture.read_breaks(os.path.join(out, "breaks.txt"))
+    b2 = fracture.read_breaks(os.path.join(ref_out, "breaks.txt"))
+    assert len(b1) == len(b2) and np.array_equal(b1[:, :3], b2[:, :3])
+    st = fracture.read_steps(os.path.join(out, "steps.txt"))
+    ref = fracture.read_steps(os.path.join(ref_out, "steps.txt"))
+    assert np.max(np.abs(st[:, 1] - ref[:, 1])) <= 1e-5 * ref[:, 1].max()
+    inj, stored, frac = st[:, 2], st[:, 3], st[:, 4]
+    assert np.max(np.abs(inj - stored - frac)) <= 1e-9 * inj.max()
+
+
 def test_a_cut_step_gives_the_answer_of_the_whole_step(s3, tmp_path):
     """A sequence that does not converge in maxiter solves starts again over half its time
     (step cutting, doc: Coupling). With the default maxiter 100, step 31 of the run above is cut
@@ -337,7 +363,7 @@ def test_a_cut_step_gives_the_answer_of_the_whole_step(s3, tmp_path):
     # on two ranks the rounding of the sums over ranks may move where sequences end next to
     # maxiter; the same beams break in the same order
     two = os.path.join(str(tmp_path), "s3_np2")
-    vertical.run_case(two, "high", 100.0, 3, np_=2, steps=34)
+    vertical.run_case(two, "high", 100.0, 3, np_=2, steps=34, extra={"mono": "no"})
     b1 = fracture.read_breaks(os.path.join(out, "breaks.txt"))
     b2 = fracture.read_breaks(os.path.join(two, "breaks.txt"))
     assert len(b1) == len(b2) and np.array_equal(b1[:, :3], b2[:, :3])

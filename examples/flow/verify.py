@@ -176,13 +176,13 @@ run 1
 
 
 def balance(out, steps=60, np_=1, seed=3, name="balance", tol=1e-12, dt=1.0, timeout=None,
-            couple="1e-6 100", cav=None, q=None, maxiter=None):
+            couple="1e-6 100", cav=None, q=None, maxiter=None, mono=None):
     """The fracturing wellbore of in.well (fracture storage on): injected - outflow = matrix +
     fracture storage in every step, relative to the largest term of the step: with the volume
     the solve accounts for (max_step_error, the linear residual) and with the fracture volume
     of the discs' positions at the end of the step (max_geo_error, the coupling error). cav: the
-    cavitation floor, q the injection rate and maxiter the relaxation's (in.well's variables;
-    None: in.well's defaults)."""
+    cavitation floor, q the injection rate, maxiter the relaxation's and mono fix hfrac/flow's
+    monolithic (in.well's variables; None: in.well's defaults)."""
     wd = os.path.join(out, name)
     net, data = packing(wd, 30.0, 30.0, seed, holes=[("circle", 15.0, 15.0, 2.0)])
     text = f"variable data index {data}\nvariable steps index {int(round(steps))}\n" \
@@ -190,6 +190,7 @@ def balance(out, steps=60, np_=1, seed=3, name="balance", tol=1e-12, dt=1.0, tim
         (f"variable cav index {cav}\n" if cav is not None else "") + \
         (f"variable q index {q}\n" if q is not None else "") + \
         (f"variable maxiter index {maxiter}\n" if maxiter is not None else "") + \
+        (f"variable mono index {mono}\n" if mono is not None else "") + \
         open(os.path.join(HERE, "in.well")).read()
     wall = run(wd, text, np_, timeout)
     rows = printed(os.path.join(wd, "balance.txt"))[1:]    # row 0: the setup of the run

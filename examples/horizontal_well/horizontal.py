@@ -89,7 +89,7 @@ def wellbore_area():
 
 
 def run(out, seed, np_=1, steps=400, dt=0.5, progress=False, K_m=K_M, surround=None,
-        loose="open", hold="free", E0=ROCK["E0"], matrix="no", pot=POT):
+        loose="open", hold="free", E0=ROCK["E0"], matrix="no", pot=POT, mono="rescue"):
     """Runs in.horizontal in out; surround None: the rock around the sample
     (surround_stiffness()), 0: the tractions alone."""
     surround = surround_stiffness(pot) if surround is None else surround
@@ -105,12 +105,13 @@ def run(out, seed, np_=1, steps=400, dt=0.5, progress=False, K_m=K_M, surround=N
     par["loose"] = loose
     par["hold"] = hold
     par["matrix"] = matrix
+    par["monolithic"] = mono
     v = {"data": "hwell.data", "width": W, "height": H, "x0": X0, "x1": X1, "hp": HP, "xa": XA,
          "q": par["q"], "wstore": wellbore_area(), "lam": par["lam"], "km": par["km"],
          "aperture": vertical.APERTURE, "fstore": par["fstore"], "sxx": par["sxx"],
          "syy": par["syy"], "pw0": par["sxx"], "dt": dt, "steps": steps, "ystop": YSTOP,
          "seed": seed, "dump": 10, "surround": surround, "loose": loose,
-         "hold": hold, "matrix": matrix, "pot": pot}
+         "hold": hold, "matrix": matrix, "pot": pot, "mono": mono}
     v.update({f"p{k + 1}": x for k, x in enumerate(PERFS)})
     for f in ("breaks.txt", "steps.txt"):
         if os.path.exists(os.path.join(out, f)):
@@ -322,6 +323,8 @@ def main(argv=None):
                          "around the sample (default; 0: the tractions alone)")
     ap.add_argument("--loose", default="open", choices=["wall", "open"],
                     help="fix hfrac/flow loose (default open: their throats stay open)")
+    ap.add_argument("--monolithic", default="rescue", choices=["no", "rescue", "yes"],
+                    help="fix hfrac/flow monolithic (default rescue)")
     ap.add_argument("--hold", default="free",
                     help='loose pieces: free (default: held, without contacts), hold or '
                          '"tether K" (fix hfrac/relax loose)')
@@ -351,13 +354,13 @@ def main(argv=None):
         try:
             wall, par = run(out, seed, a.np, a.steps, progress=a.progress, K_m=a.Km,
                             surround=surround, loose=a.loose, hold=a.hold, E0=a.E0 * 1e9,
-                            matrix=a.matrix, pot=a.pot)
+                            matrix=a.matrix, pot=a.pot, mono=a.monolithic)
         except RuntimeError as e:
             # measured up to where it stopped, with the message in result.json
             stopped = hrun.error_line(str(e))
             wall = time.perf_counter() - t0
             par = dict(inputs(a.Km, a.E0 * 1e9, a.pot), surround=surround, loose=a.loose, hold=a.hold,
-                       matrix=a.matrix)
+                       matrix=a.matrix, monolithic=a.monolithic)
             print(f"  stopped: {stopped}", flush=True)
             if not (os.path.exists(os.path.join(out, "steps.txt")) and
                     fracture.frames(os.path.join(out, "frames", "pores"))):

@@ -331,6 +331,8 @@ def main(argv=None):
                          "disc's radius; the default of the coupled scheme) or wall (their "
                          "geometric aperture; the paper's scheme's); fix hfrac/flow loose, "
                          "README: A decade either side of K_m")
+    ap.add_argument("--monolithic", default="rescue", choices=["no", "rescue", "yes"],
+                    help="fix hfrac/flow monolithic (default rescue)")
     ap.add_argument("--scheme", default="coupled", choices=sorted(SCHEMES),
                     help="coupled (default) or the paper's staggered scheme (README)")
     ap.add_argument("--movie", action="store_true", help="write growth.mp4 (needs ffmpeg)")
@@ -358,7 +360,8 @@ def main(argv=None):
                                      a.matrix,
                                      extra=dict(SCHEMES[a.scheme], pot=a.pot,
                                                 **({"hold": a.hold} if a.hold else {}),
-                                                **({"loose": a.loose} if a.loose else {})),
+                                                **({"loose": a.loose} if a.loose else {}),
+                                                mono=a.monolithic),
                                      K_m_high=a.Km)
             except RuntimeError as e:
                 # a run that stops with an error is reported, with its message, and the others

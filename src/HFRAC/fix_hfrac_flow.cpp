@@ -495,6 +495,7 @@ void FixHFRACFlow::pre_force(int)
   step_couple = 0;
   last_solve_relaxed = couple_done = false;
   following = monolithic == MONO_ALWAYS && forceflag;
+  rescued = false;
   if (following) nfollow_steps++;
   // No Newton prediction of the coupled step here. One was tried (before the first relaxation
   // of a run, while no secant compliance is known), but its linear response needs a stiffness
@@ -1278,10 +1279,10 @@ bool FixHFRACFlow::relaxed(int k)
     check_suction();
     return dp > 0.0;    // relax once more under the last pressures (unless they are unchanged)
   }
-  if (k + 1 >= couple_max && monolithic == MONO_RESCUE && !following && forceflag) {
+  if (k + 1 >= couple_max && monolithic == MONO_RESCUE && !rescued && forceflag) {
     // monolithic rescue: the rest of the step relaxes with the pressures following the
-    // geometry (solve_following), from the state this sequence reached
-    following = true;
+    // geometry (solve_following), from the state this sequence reached (once per step)
+    following = rescued = true;
     nfollow_steps++;
     damp = 0.0;
     damp_phase = acc_valid = false;
@@ -2815,10 +2816,11 @@ void FixHFRACFlow::post_run()
     utils::logmesg(lmp,
                    "fix hfrac/flow: monolithic {}: {} steps relaxed with the pressures "
                    "following the geometry, {} flow solves in their force evaluations, {} "
-                   "coupled Newton steps\n",
+                   "coupled Newton steps, {} relaxations that stopped above tol and were "
+                   "relaxed again under fixed pressures\n",
                    monolithic == MONO_ALWAYS ? "yes" : "rescue", nfollow_steps, nfollow_solves,
-                   nfollow_newton);
-  nfollow_steps = nfollow_solves = nfollow_newton = 0;
+                   nfollow_newton, nfollow_stopped);
+  nfollow_steps = nfollow_solves = nfollow_newton = nfollow_stopped = 0;
   if (loose_open && comm->me == 0)
     utils::logmesg(lmp,
                    "fix hfrac/flow: loose open: {} broken throats at discs of loose pieces "

@@ -46,6 +46,11 @@ class FixHFRACFlow : public Fix, public HFRAC_NS::RelaxListener, public HFRAC_NS
   bool relaxed(int k) override;
   bool follows() const override { return following; }
   bool step_force(const std::vector<double> &du0, std::vector<double> &df) override;
+  void stop_following() override
+  {
+    following = false;
+    nfollow_stopped++;
+  }
   void end_of_step() override;
   void post_run() override;
 
@@ -153,12 +158,14 @@ class FixHFRACFlow : public Fix, public HFRAC_NS::RelaxListener, public HFRAC_NS
   // evaluation with the flow solved at the present geometry (GeometryLoad): NO, RESCUE (from
   // a sequence that reached its maxiter on, for the rest of the step) or ALWAYS
   enum { MONO_NO, MONO_RESCUE, MONO_ALWAYS };
-  int monolithic = MONO_NO;
+  int monolithic = MONO_RESCUE;
   bool following = false;           // in this step
+  bool rescued = false;             // monolithic rescue: taken in this step
   bool following_solved = false;    // the last solve was at follow_b, follow_dir
   bool follow_solve = false;        // solve() is called by solve_following
   std::vector<double> follow_b, follow_dir;
   bigint nfollow_steps = 0, nfollow_solves = 0, nfollow_newton = 0;    // in this run
+  bigint nfollow_stopped = 0;    // relaxations that stopped above tol following, in this run
   void solve_following();
   // backtracking of the coupling iteration: merit of the last solve's entry state, the last
   // accepted state and its merit, the step from it and the fraction of it now tried

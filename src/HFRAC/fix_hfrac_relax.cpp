@@ -567,6 +567,14 @@ int FixHFRACRelax::relax()
     return relax_cg();
   };
   int it = run_method(), last_it = it;
+  // a relaxation whose load followed the geometry (fix hfrac/flow monolithic) and stopped
+  // above tol: relaxed again from there under the load held fixed, the split of the listener
+  // below (doc fix_hfrac_flow: Monolithic)
+  if (last_residual > tol && load && load->follows()) {
+    load->stop_following();
+    last_it = run_method();
+    it += last_it;
+  }
   // Coupling: a listener whose loads depend on the geometry (fix hfrac/flow's pressures)
   // updates them after each relaxation that reached tol; relax again under the new loads until
   // none changes them (each listener tests its own convergence and stops the run if it fails)
@@ -580,6 +588,11 @@ int FixHFRACRelax::relax()
     step_couple++;
     last_it = run_method();
     it += last_it;
+    if (last_residual > tol && load && load->follows()) {
+      load->stop_following();
+      last_it = run_method();
+      it += last_it;
+    }
   }
   step_iter += it;
   // No beam is removed from a state out of equilibrium: its worst beam would be chosen by
@@ -673,8 +686,10 @@ void FixHFRACRelax::energy_force(int vflag, bool final)
     fint[3 * i + 2] = atom->torque[i][2];
   }
   // other force-adding fixes act in every evaluation; in the final one only those before this
-  // fix, since LAMMPS itself calls the ones after it once this fix returns
-  for (auto &ifix : modify->get_fix_list()) {
+  // fix, since LAMMPS itself calls the ones after it once this fix returns (over a copy:
+  // get_fix_list() rebuilds the list it returns, and fix hfrac/flow's monolithic solves call it)
+  const std::vector<Fix *> fixes = modify->get_fix_list();
+  for (auto *ifix : fixes) {
     if (ifix == this) {
       if (final) break;
       continue;

@@ -56,6 +56,9 @@ namespace HFRAC_NS {
     virtual ~GeometryLoad() noexcept(false) = default;
     virtual bool follows() const = 0;
     virtual bool step_force(const std::vector<double> &du0, std::vector<double> &df) = 0;
+    // a relaxation with the load following stopped above its tolerance: the load is held at
+    // its present values from here (follows() false) until its own rule follows again
+    virtual void stop_following() = 0;
   };
 
   // the fix that offers the linear response and the loose pieces (fix hfrac/relax), or null
