@@ -1829,6 +1829,7 @@ void FixHFRACFlow::newton_step(const std::vector<double> &x)
    of couple no; about couple tol with coupling). */
 void FixHFRACFlow::end_of_step()
 {
+  following = false;    // the step is relaxed: its flow is not solved again (monolithic)
   if (!built) return;
   update_apertures();
   fracture_volumes();
