@@ -152,8 +152,8 @@ def test_monolithic_relaxation_runs_where_the_split_swings(tmp):
     assert np.allclose(p_yes, p_rescue, rtol=0, atol=1e-5 * p_yes.max()), (p_yes, p_rescue)
     assert yes["max_geo_error"] < 1e-12 and yes["couple_most"] == 1, yes
     log = open(tmp / "rescue" / "log.lammps").read()
-    m = re.search(r"monolithic rescue: (\d+) steps relaxed with the pressures following", log)
-    assert m and int(m[1]) >= 1, log[-2000:]
+    m = re.findall(r"monolithic rescue: (\d+) steps relaxed with the pressures following", log)
+    assert m and int(m[-1]) >= 1, log[-2000:]    # the last run's line (not run 0's)
 
 
 def test_monolithic_falls_back_to_the_split_where_its_relaxation_stops(tmp):
@@ -169,8 +169,8 @@ def test_monolithic_falls_back_to_the_split_where_its_relaxation_stops(tmp):
                                                                        split["broken"])
     assert yes["max_geo_error"] < 1e-6, yes
     log = open(tmp / "yes" / "log.lammps").read()
-    m = re.search(r"(\d+) relaxations that stopped above tol and were relaxed again", log)
-    assert m and int(m[1]) >= 1, log[-2000:]
+    m = re.findall(r"(\d+) relaxations that stopped above tol and were relaxed again", log)
+    assert m and int(m[-1]) >= 1, log[-2000:]
 
 
 def test_confined_well_holds_the_stress_while_fracturing(tmp):
