@@ -1487,23 +1487,17 @@ bool FixHFRACFlow::step_force(const std::vector<double> &du0, std::vector<double
   HFRAC_NS::Relaxer *relaxer = HFRAC_NS::find_relaxer(modify);
   if (!following || !relaxer || !forceflag || !built) return false;
   solve_following();    // A and p of the present geometry (as a rule the last solve's)
-  const double dt = dt_flow;
   std::vector<tagint> need;
   std::vector<int> loaded;
   response_discs(need, loaded);
   if (need.empty()) return false;    // no open throat: the pressures do not follow du
-  std::vector<double> dr(nnodes, 0.0), rhs, fall, du, dp;
-  residual_change(du0, dt, dr);
+  std::vector<double> dr(nnodes, 0.0), rhs, dp;
+  residual_change(du0, dt_flow, dr);
   apply_inverse(dr, rhs);
   for (double &e : rhs) e = -e;    // P du0
+  // the last solve had no secant storage: the product without it
   auto op = [&](const std::vector<double> &v, std::vector<double> &out) {
-    change_force(loaded, v, fall);
-    if (!relaxer->linear_response(fall, du, &need)) return false;
-    std::vector<double> r(nnodes, 0.0);
-    residual_change(du, dt, r);
-    apply_inverse(r, out);
-    for (int n = 0; n < nnodes; n++) out[n] += v[n];
-    return true;
+    return newton_product(relaxer, need, loaded, false, v, out);
   };
   if (!gmres(op, rhs, dp)) return false;
   nfollow_newton++;
@@ -1612,6 +1606,25 @@ void FixHFRACFlow::residual_change(const std::vector<double> &du, double dt,
   }
 }
 
+// (I - G') v, the operator of the coupling's Newton steps: the network's linear response to
+// the pressure forces of v (read at need), the change of the flow equations' residual it
+// makes, A^-1 of that, plus v; with_beta: the secant storage of the last solve's A taken out
+// again (the split's solves carry it, solve_following's do not)
+bool FixHFRACFlow::newton_product(HFRAC_NS::Relaxer *relaxer, const std::vector<tagint> &need,
+                                  const std::vector<int> &loaded, bool with_beta,
+                                  const std::vector<double> &v, std::vector<double> &out)
+{
+  std::vector<double> f, du, dr(nnodes, 0.0);
+  change_force(loaded, v, f);
+  if (!relaxer->linear_response(f, du, &need)) return false;
+  if (with_beta)
+    for (int n = 0; n < nnodes; n++) dr[n] = -beta[n] * v[n] / dt_flow;
+  residual_change(du, dt_flow, dr);
+  apply_inverse(dr, out);
+  for (int n = 0; n < nnodes; n++) out[n] += v[n];
+  return true;
+}
+
 // GMRES on op(d) = rhs from d = 0 (replicated vectors, at most NEWTON_KRYLOV iterations, to
 // NEWTON_RTOL of rhs); false without an answer or when op fails
 bool FixHFRACFlow::gmres(
@@ -1664,32 +1677,20 @@ void FixHFRACFlow::newton_step(const std::vector<double> &x)
 {
   HFRAC_NS::Relaxer *relaxer = HFRAC_NS::find_relaxer(modify);
   if (!relaxer || !forceflag) return;
-  const double dt = dt_flow;
-  auto inverse = [&](const std::vector<double> &w, std::vector<double> &out) {
-    apply_inverse(w, out);
-  };
-  // (I - G') v; the response is read at the discs of the open broken throats only
-  std::vector<double> fall, du;
   std::vector<tagint> need;
   std::vector<int> loaded;
   response_discs(need, loaded);
-  auto op = [&](const std::vector<double> &v, std::vector<double> &out) {
-    change_force(loaded, v, fall);
-    if (!relaxer->linear_response(fall, du, &need)) return false;
-    std::vector<double> dr(nnodes, 0.0);
-    for (int n = 0; n < nnodes; n++) dr[n] = -beta[n] * v[n] / dt;
-    residual_change(du, dt, dr);
-    inverse(dr, out);
-    for (int n = 0; n < nnodes; n++) out[n] += v[n];
-    return true;
-  };
-  auto gmres = [&](const std::vector<double> &rhs, std::vector<double> &d) {
-    return this->gmres(op, rhs, d);
+  auto krylov = [&](const std::vector<double> &rhs, std::vector<double> &d) {
+    return gmres(
+        [&](const std::vector<double> &v, std::vector<double> &out) {
+          return newton_product(relaxer, need, loaded, true, v, out);
+        },
+        rhs, d);
   };
   const int n = nnodes;
   std::vector<double> f(n), d;
   for (int q = 0; q < n; q++) f[q] = p[q] - x[q];
-  if (!gmres(f, d)) return;
+  if (!krylov(f, d)) return;
   // a trust region: the step changes no pressure by more than NEWTON_REACH times the fixed
   // point's largest change or NEWTON_SCALE of the largest pressure. A disc held by one beam
   // is nearly a mechanism; its response makes the linearised step huge, and the relaxation
@@ -1756,8 +1757,8 @@ void FixHFRACFlow::newton_step(const std::vector<double> &x)
       for (int q : below) {
         std::vector<double> e(n, 0.0), z, c;
         e[q] = 1.0;
-        inverse(e, z);
-        if (!gmres(z, c)) return;
+        apply_inverse(e, z);
+        if (!krylov(z, c)) return;
         cand.push_back(q);
         col.push_back(c);
         newton_floor++;

@@ -152,6 +152,9 @@ class FixHFRACFlow : public Fix, public HFRAC_NS::RelaxListener, public HFRAC_NS
   void change_force(const std::vector<int> &loaded, const std::vector<double> &v,
                     std::vector<double> &f) const;
   void residual_change(const std::vector<double> &du, double dt, std::vector<double> &dr) const;
+  bool newton_product(HFRAC_NS::Relaxer *relaxer, const std::vector<tagint> &need,
+                      const std::vector<int> &loaded, bool with_beta, const std::vector<double> &v,
+                      std::vector<double> &out);
   bool gmres(const std::function<bool(const std::vector<double> &, std::vector<double> &)> &op,
              const std::vector<double> &rhs, std::vector<double> &d);
   // monolithic (keyword): the relaxations of a step follow the pressures, each force

@@ -562,19 +562,22 @@ int FixHFRACRelax::relax()
   step_relax++;
   update_springs();
   auto run_method = [&]() {
-    if (method == NEWTON) return relax_newton();
-    if (method == FIRE) return relax_fire();
-    return relax_cg();
+    auto once = [&]() {
+      if (method == NEWTON) return relax_newton();
+      if (method == FIRE) return relax_fire();
+      return relax_cg();
+    };
+    int n = once();
+    // a relaxation whose load followed the geometry (fix hfrac/flow monolithic) and stopped
+    // above tol: relaxed again from there under the load held fixed, the split of the
+    // listener below (doc fix_hfrac_flow: Monolithic)
+    if (last_residual > tol && load && load->follows()) {
+      load->stop_following();
+      n += once();
+    }
+    return n;
   };
   int it = run_method(), last_it = it;
-  // a relaxation whose load followed the geometry (fix hfrac/flow monolithic) and stopped
-  // above tol: relaxed again from there under the load held fixed, the split of the listener
-  // below (doc fix_hfrac_flow: Monolithic)
-  if (last_residual > tol && load && load->follows()) {
-    load->stop_following();
-    last_it = run_method();
-    it += last_it;
-  }
   // Coupling: a listener whose loads depend on the geometry (fix hfrac/flow's pressures)
   // updates them after each relaxation that reached tol; relax again under the new loads until
   // none changes them (each listener tests its own convergence and stops the run if it fails)
@@ -588,11 +591,6 @@ int FixHFRACRelax::relax()
     step_couple++;
     last_it = run_method();
     it += last_it;
-    if (last_residual > tol && load && load->follows()) {
-      load->stop_following();
-      last_it = run_method();
-      it += last_it;
-    }
   }
   step_iter += it;
   // No beam is removed from a state out of equilibrium: its worst beam would be chosen by
@@ -829,6 +827,18 @@ void FixHFRACRelax::build_mobile_index()
   solver->have_pattern = solver->have_factor = false;
 }
 
+// per tag below n, on rank 0: 1 for a disc on the mirror line (its normal component is out of
+// the system, assemble_local); empty without symmetry
+std::vector<int> FixHFRACRelax::mirror_tags(tagint n)
+{
+  std::vector<int> loc(sym_groupbit ? n : 0, 0), sym(loc.size(), 0);
+  if (!sym_groupbit) return sym;
+  for (int i = 0; i < atom->nlocal; i++)
+    if ((atom->mask[i] & sym_groupbit) && atom->tag[i] < n) loc[atom->tag[i]] = 1;
+  MPI_Reduce(loc.data(), sym.data(), n, MPI_INT, MPI_MAX, 0, world);
+  return sym;
+}
+
 bool FixHFRACRelax::linear_response(const std::vector<double> &f, std::vector<double> &du,
                                     const std::vector<tagint> *need)
 {
@@ -838,13 +848,7 @@ bool FixHFRACRelax::linear_response(const std::vector<double> &f, std::vector<do
   du.assign(f.size(), 0.0);
   const tagint ntag = std::min<tagint>(mobile_index.size(), f.size() / 2);
   std::vector<double> out(3 * nmobile, 0.0);
-  // the normal component of a disc on a mirror line is out of the system (assemble_local)
-  std::vector<int> sym_loc(sym_groupbit ? ntag : 0, 0), sym(sym_loc.size(), 0);
-  if (sym_groupbit) {
-    for (int i = 0; i < atom->nlocal; i++)
-      if ((atom->mask[i] & sym_groupbit) && atom->tag[i] < ntag) sym_loc[atom->tag[i]] = 1;
-    MPI_Reduce(sym_loc.data(), sym.data(), ntag, MPI_INT, MPI_MAX, 0, world);
-  }
+  const std::vector<int> sym = mirror_tags(ntag);
   int status = 0;
   if (comm->me == 0) {
     Eigen::VectorXd rhs = Eigen::VectorXd::Zero(3 * nmobile), x(3 * nmobile);
@@ -1238,13 +1242,7 @@ bool FixHFRACRelax::coupled_step(std::vector<double> &duvec)
     a[2 * t + 1] = duvec[3 * k + 1];
   }
   if (!load->step_force(a, df)) return false;
-  // the normal component of a disc on a mirror line is out of the system (assemble_local)
-  std::vector<int> sym_loc(sym_groupbit ? ntag + 1 : 0, 0), sym(sym_loc.size(), 0);
-  if (sym_groupbit) {
-    for (int i = 0; i < atom->nlocal; i++)
-      if (atom->mask[i] & sym_groupbit) sym_loc[atom->tag[i]] = 1;
-    MPI_Reduce(sym_loc.data(), sym.data(), ntag + 1, MPI_INT, MPI_MAX, 0, world);
-  }
+  const std::vector<int> sym = mirror_tags(ntag + 1);
   int status = 0;
   if (comm->me == 0) {
     Eigen::VectorXd rhs = Eigen::VectorXd::Zero(3 * nmobile), dc(3 * nmobile);

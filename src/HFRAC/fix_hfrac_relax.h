@@ -139,6 +139,7 @@ class FixHFRACRelax : public Fix, public HFRAC_NS::Relaxer {
   int relax_newton();
   HFRAC_NS::GeometryLoad *load = nullptr;    // a load that follows the geometry, or null
   bool coupled_step(std::vector<double> &duvec);
+  std::vector<int> mirror_tags(tagint n);
   int line_search(const std::vector<double> &du, double &resid, int nhalf, int &assemble,
                   bool energy = false);
   double e_int;                 // this rank's beam and contact energy at the last evaluation
