@@ -3,8 +3,8 @@
 // the beam Hessians of a packing's bond network (src/HFRAC/hfrac_beam_kernel.h) at its reference
 // state, the discs within 2 diameters of the bottom and top held (the uniaxial sample's bands),
 // the fix's regularisation 1e-10 k_n on the diagonal. Per matrix: the numeric factorisation, one
-// solve, and one removed beam (its block taken out of the factor, then a solve), each the median
-// of several repeats. Built and run by bench/cholmod.py.
+// solve (Eigen's own and hfrac_ldlt.h's over its copy of L by descending column), and one removed
+// beam (its block taken out of the factor, then a solve), each the median of several repeats. Built and run by bench/cholmod.py.
 //   usage: cholmod DATAFILE REPEATS
 #include "hfrac_beam_kernel.h"
 #include "hfrac_ldlt.h"
@@ -180,15 +180,27 @@ int main(int argc, char **argv)
     ldlt.factorize(K);
   });
   Eigen::VectorXd xe;
+  // Eigen's own solve, and hfrac_ldlt.h's (the same values, its backward sweep over a copy of
+  // L by descending column, made by its second solve after a factorisation)
+  auto &eigen = static_cast<Eigen::SimplicialLDLT<SpMat> &>(ldlt);
   const double e_solve = median_time(repeats, [&] {
-    xe = ldlt.solve(rhs);
+    xe = eigen.solve(rhs);
   });
+  ldlt.solve(rhs);
+  ldlt.solve(rhs);
+  Eigen::VectorXd xd;
+  const double d_solve = median_time(repeats, [&] {
+    xd = ldlt.solve(rhs);
+  });
+  if (xd != xe) std::fprintf(stderr, "the solve over the descending copy is not Eigen's\n");
   const double e_resid = (K * xe - rhs).norm() / rhs.norm();
-  // the removed beam: its rank-one terms out of the factor, then a solve (a factorisation
-  // restores the factor between repeats, untimed)
+  // the removed beam: its rank-one terms out of the factor, then a solve, as fix hfrac/relax
+  // makes them (the copy made; a factorisation restores the factor between repeats, untimed)
   std::vector<double> tr;
   for (int r = 0; r < repeats; r++) {
     ldlt.factorize(K);
+    ldlt.solve(rhs);
+    ldlt.solve(rhs);
     const double t0 = now();
     for (auto &v : cols) ldlt.modify(dofs, v.data(), -1.0);
     xe = ldlt.solve(rhs);
@@ -289,13 +301,14 @@ int main(int argc, char **argv)
   cholmod_finish(&cc);
   std::printf("{\"discs\": %d, \"unknowns\": %d, \"nnz_K\": %ld, \"nnz_L_eigen\": %ld, "
               "\"eigen\": {\"analyse\": %.6g, \"factor\": %.6g, \"solve\": %.6g, "
+              "\"solve_descending_copy\": %.6g, "
               "\"remove_beam\": %.6g, \"residual\": %.3g}, "
               "\"nnz_L_cholmod\": %.0f, \"flops_cholmod\": %.4g, \"ordering\": %d, "
               "\"cholmod_%s\": {\"factor\": %.6g, \"solve\": %.6g, \"residual\": %.3g}, "
               "\"cholmod_%s\": {\"factor\": %.6g, \"solve\": %.6g, \"remove_beam\": %.6g, "
               "\"residual\": %.3g}}\n",
               natoms, n, (long) K.nonZeros(), (long) ldlt.matrixL().nestedExpression().nonZeros(),
-              e_analyse, e_factor, e_solve, e_rm, e_resid, c_lnz, c_flops,
+              e_analyse, e_factor, e_solve, d_solve, e_rm, e_resid, c_lnz, c_flops,
               cc.method[cc.selected].ordering, mode[0], c_factor[0], c_solve[0], c_resid[0],
               mode[1], c_factor[1], c_solve[1], c_rm, c_resid[1]);
   return 0;

@@ -117,6 +117,7 @@ def main():
             "Eigen / supernodal": e["factor"] / cs["factor"],
             "CHOLMOD simplicial factor (s)": cl["factor"],
             "Eigen solve (ms)": 1e3 * e["solve"],
+            "solve over the descending copy (ms)": 1e3 * e["solve_descending_copy"],
             "supernodal solve (ms)": 1e3 * cs["solve"],
             "Eigen removal + solve (ms)": 1e3 * e["remove_beam"],
             "CHOLMOD removal + solve (ms)": 1e3 * cl["remove_beam"],

@@ -1,7 +1,8 @@
 // GoogleTest checks of the Newton linear algebra of fix hfrac/relax (hfrac_newton.h), outside
 // LAMMPS: assembly from element blocks, the solve, the factor following changed elements, the
 // removal of a beam from matrix and factor, the damped solve and the solve over the reach of a
-// few dofs (hfrac_ldlt.h solve_on), each against a dense solve of the matrix the elements make.
+// few dofs (hfrac_ldlt.h solve_on), each against a dense solve of the matrix the elements make;
+// and the solve over the copy of L by descending column against Eigen's own, bit for bit.
 #include "hfrac_newton.h"
 
 #include <Eigen/Dense>
@@ -225,6 +226,42 @@ TEST(NewtonSolver, SolveOnTheReachMatchesTheFullSolve)
   EXPECT_FALSE(s.exact());
   ASSERT_TRUE(s.factor());
   EXPECT_TRUE(s.exact());
+}
+
+TEST(NewtonSolver, SolveOverTheDescendingCopyIsEigensBitForBit)
+{
+  std::mt19937 rng(6);
+  Case c(30, 20, rng);
+  NewtonSolver s;
+  load(s, c);
+  ASSERT_TRUE(s.factor());
+  const int n = 3 * c.nmobile;
+  auto &eigen = static_cast<Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> &>(s.ldlt);
+  auto same = [&](const Eigen::VectorXd &b) {
+    const Eigen::VectorXd x = s.ldlt.solve(b), ref = eigen.solve(b);
+    for (int i = 0; i < n; i++) ASSERT_EQ(x[i], ref[i]) << "dof " << i;
+  };
+  const Eigen::VectorXd rhs = random_rhs(n, rng);
+  same(rhs);    // the first solve after a factorisation is Eigen's
+  same(rhs);    // the second makes the copy
+  same(random_rhs(n, rng));
+  // a removed beam: the copy follows the factor's modifications
+  s.remove(40, 41);
+  ASSERT_TRUE(s.have_factor);
+  same(rhs);
+  // and the solve over the reach reads the copy, with the same values
+  std::vector<int> in = {0, 1, 5}, out = {0, 2, 300, n - 1};
+  std::vector<double> b = {1.0, -2.0, 0.5};
+  Eigen::VectorXd sparse = Eigen::VectorXd::Zero(n);
+  for (size_t k = 0; k < in.size(); k++) sparse[in[k]] = b[k];
+  const Eigen::VectorXd ref = eigen.solve(sparse);
+  std::vector<double> x(out.size());
+  s.ldlt.solve_on(in, b.data(), out, x.data());
+  for (size_t k = 0; k < out.size(); k++) EXPECT_EQ(x[k], ref[out[k]]) << "dof " << out[k];
+  // a new factorisation: Eigen's solve again until the copy is made anew
+  ASSERT_TRUE(s.factor());
+  same(rhs);
+  same(rhs);
 }
 
 // the elements in a shuffled order (beams, contacts on the same pairs, tethers with tlo = thi)

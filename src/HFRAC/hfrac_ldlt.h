@@ -1,7 +1,8 @@
 /* -*- c++ -*- ----------------------------------------------------------
    HFRAC: Eigen's simplicial LDL^T with sparse rank-one modifications
    L D L^T + alpha w w^T, for the Newton solver of fix hfrac/relax; also its solve over the
-   reach of a few dofs and its solve with the negative pivots made positive.
+   reach of a few dofs, its solve with the negative pivots made positive, and Eigen's solve
+   with its backward sweep over a copy of L stored by descending column (solve, below).
 
    Method C1 of Gill, Golub, Murray and Saunders (1974), along the elimination tree as
    in Davis and Hager (1999). Eigen has none; CHOLMOD's is measured against this one in
@@ -24,8 +25,65 @@ namespace LAMMPS_NS {
 namespace HFRAC_NS {
 
   class ModifiableLDLT : public Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> {
+    using Base = Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>>;
+
    public:
     double work = 0.0;    // entries of L that modifications have visited
+
+    // Eigen's, and the copy of L for the backward sweep (solve) is out of date
+    void analyzePattern(const Eigen::SparseMatrix<double> &a)
+    {
+      Base::analyzePattern(a);
+      copied = false;
+      solves = 0;
+    }
+    void factorize(const Eigen::SparseMatrix<double> &a)
+    {
+      Base::factorize(a);
+      copied = false;
+      solves = 0;
+    }
+
+    /* x = K^-1 b: Eigen's solve (P, L, D^-1, L^T, P^T), its operations in its order (the same
+       values), but for the backward sweep's reads of L. That sweep runs over the columns in
+       descending order and over each column's rows in ascending order, so its reads of L
+       jump back by a column after each column, which the hardware's prefetch does not follow:
+       on the 200 x 200 vertical well's factor (1.4e5 unknowns, 1.4e7 entries) the backward
+       sweep took 22 ms against 7.5 ms for the forward one, and 7.1 ms for the same entries
+       read in descending order throughout. It reads a copy of L laid out by descending
+       column instead (each column's rows still ascending), made from the second solve after
+       a factorisation (a single solve, of the damped steps' factors, does not pay for the
+       copy) and kept by modify. Measured there: 32 ms for Eigen's solve, see bench/README.md
+       (./hfrac bench cholmod) for this one. */
+    Eigen::VectorXd solve(const Eigen::VectorXd &b) const
+    {
+      if (m_info != Eigen::Success || m_matrix.nonZeros() == 0 || ++solves < 2)
+        return Base::solve(b);
+      if (!copied) copy_descending();
+      const int n = m_matrix.rows();
+      const int *Lp = m_matrix.outerIndexPtr(), *Li = m_matrix.innerIndexPtr();
+      const double *Lx = m_matrix.valuePtr();
+      const int *perm = m_P.size() ? m_P.indices().data() : nullptr;
+      Eigen::VectorXd y(n);
+      for (int i = 0; i < n; i++) y[perm ? perm[i] : i] = b[i];
+      for (int j = 0; j < n; j++) {    // L y = P b
+        const double t = y[j];
+        if (t != 0.0)
+          for (int q = Lp[j]; q < Lp[j + 1]; q++) y[Li[q]] -= t * Lx[q];
+      }
+      for (int j = 0; j < n; j++) y[j] = (1.0 / m_diag[j]) * y[j];    // D^-1
+      const int nnz = Lp[n];
+      const int *Ri = ri.data();
+      const double *Rx = rx.data();
+      for (int j = n - 1; j >= 0; j--) {    // L^T z = y, column j at nnz - Lp[j + 1] in the copy
+        double t = y[j];
+        for (int q = nnz - Lp[j + 1], e = nnz - Lp[j]; q < e; q++) t -= Rx[q] * y[Ri[q]];
+        y[j] = t;
+      }
+      Eigen::VectorXd x(n);
+      for (int i = 0; i < n; i++) x[i] = y[perm ? perm[i] : i];
+      return x;
+    }
 
     // about the entries a factorisation visits (half the sum over columns of count^2): the
     // price of factorising anew, in the units of work
@@ -68,10 +126,12 @@ namespace HFRAC_NS {
         alpha *= d / dbar;
         m_diag[j] = dbar;
         work += Lp[j + 1] - Lp[j];
+        double *R = copied ? rx.data() + (Lp[n] - Lp[j + 1] - Lp[j]) : nullptr;
         for (int q = Lp[j]; q < Lp[j + 1]; q++) {
           const int i = Li[q];
           w[i] -= p * Lx[q];
           Lx[q] += gamma * w[i];
+          if (R) R[q] = Lx[q];
         }
       }
       for (int dof : dofs) {    // a dof off the path: v was not supported on a clique
@@ -114,11 +174,16 @@ namespace HFRAC_NS {
         if (t != 0.0)
           for (int q = Lp[j]; q < Lp[j + 1]; q++) w[Li[q]] -= t * Lx[q];
       }
-      for (int j : reach) w[j] = (1.0 / m_diag[j]) * w[j];          // D^-1
-      for (auto it = reach.rbegin(); it != reach.rend(); ++it) {    // L^T z = y
-        double t = w[*it];
-        for (int q = Lp[*it]; q < Lp[*it + 1]; q++) t -= Lx[q] * w[Li[q]];
-        w[*it] = t;
+      for (int j : reach) w[j] = (1.0 / m_diag[j]) * w[j];    // D^-1
+      // L^T z = y, over the copy by descending column where solve has made it
+      const int nnz = Lp[n];
+      const int *Ri = copied ? ri.data() : Li;
+      const double *Rx = copied ? rx.data() : Lx;
+      for (auto it = reach.rbegin(); it != reach.rend(); ++it) {
+        const int j = *it, o = copied ? nnz - Lp[j + 1] - Lp[j] : 0;
+        double t = w[j];
+        for (int q = Lp[j] + o, e = Lp[j + 1] + o; q < e; q++) t -= Rx[q] * w[Ri[q]];
+        w[j] = t;
       }
       for (size_t k = 0; k < out.size(); k++) x[k] = w[perm(out[k])];
       for (int j : reach) w[j] = 0.0, mark[j] = 0;
@@ -141,6 +206,30 @@ namespace HFRAC_NS {
     }
 
    private:
+    // L by descending column, each column's rows ascending (solve): column j's entries at
+    // nnz - Lp[j + 1]
+    mutable std::vector<int> ri;    // a cache: solve is const
+    mutable std::vector<double> rx;
+    mutable bool copied = false;
+    mutable int solves = 0;    // since the last factorisation
+    void copy_descending() const
+    {
+      const int n = m_matrix.rows();
+      const int *Lp = m_matrix.outerIndexPtr(), *Li = m_matrix.innerIndexPtr();
+      const double *Lx = m_matrix.valuePtr();
+      const int nnz = Lp[n];
+      ri.resize(nnz);
+      rx.resize(nnz);
+      for (int j = 0; j < n; j++) {
+        const int o = nnz - Lp[j + 1] - Lp[j];
+        for (int q = Lp[j]; q < Lp[j + 1]; q++) {
+          ri[o + q] = Li[q];
+          rx[o + q] = Lx[q];
+        }
+      }
+      copied = true;
+    }
+
     Eigen::VectorXd w;         // scratch, zero between calls
     std::vector<char> mark;    // scratch of solve_on, zero between calls
     std::vector<int> reach;
