@@ -606,6 +606,7 @@ void FixHFRACFlow::build_lattice()
 
   make_throats();
   gradient_samples();
+  node_tag_ptr.clear();    // post_force makes it anew
 
   storage0.assign(nnodes, 0.0);
   for (int k = 0; k < npores; k++) storage0[k] = porosity * pore_area[k];
@@ -2738,11 +2739,20 @@ void FixHFRACFlow::post_force(int)
   // (the coupling's Newton products, which apply other pressures, are the rest of these sums).
   std::vector<double> bv(bnds.size());
   for (size_t b = 0; b < bnds.size(); b++) bv[b] = bnds[b].value;
-  if (p != cache_p || bv != cache_bnd || (tagint) cache_have.size() != ntag + 1) {
+  // Where only node pressures changed, only the discs that read one of those nodes are
+  // computed again (with matrix no, the nodes of the fractures): the same values. Measured on
+  // the 200 x 200 vertical well: post_force and disc_force were 7 % of the run's samples.
+  if (bv != cache_bnd || (tagint) cache_have.size() != ntag + 1 || cache_p.size() != p.size()) {
     cache_p = p;
     cache_bnd = bv;
     cache_have.assign(std::max<tagint>(ntag + 1, 0), 0);
     cache_val.resize(5 * cache_have.size());
+  } else if (p != cache_p) {
+    if (node_tag_ptr.size() != p.size() + 1) node_tags();
+    for (size_t n = 0; n < p.size(); n++)
+      if (!(p[n] == cache_p[n]))
+        for (int k = node_tag_ptr[n]; k < node_tag_ptr[n + 1]; k++) cache_have[node_tag[k]] = 0;
+    cache_p = p;
   }
   for (int i = 0; i < atom->nlocal; i++) {
     const tagint t = atom->tag[i];
@@ -2774,6 +2784,31 @@ void FixHFRACFlow::post_force(int)
     } else
       val[3] = val[4] = 0.0;
   }
+}
+
+/* the discs (tags) whose gradient samples or pressure force read each node (post_force) */
+void FixHFRACFlow::node_tags()
+{
+  const tagint ntag = sample_ptr.size() - 2;
+  std::vector<int> count(p.size() + 1, 0);
+  auto each = [&](auto f) {
+    for (tagint t = 1; t <= ntag; t++) {
+      for (int k = sample_ptr[t]; k < sample_ptr[t + 1]; k++)
+        if (sample_node[k] >= 0) f(sample_node[k], t);
+      if (t + 1 < (tagint) force_ptr.size())
+        for (int k = force_ptr[t]; k < force_ptr[t + 1]; k++)
+          if (force_node[k] >= 0) f(force_node[k], t);
+    }
+  };
+  each([&](int n, tagint) {
+    count[n + 1]++;
+  });
+  for (size_t n = 0; n < p.size(); n++) count[n + 1] += count[n];
+  node_tag_ptr = count;
+  node_tag.resize(count.back());
+  each([&](int n, tagint t) {
+    node_tag[count[n]++] = t;
+  });
 }
 
 void FixHFRACFlow::post_run()

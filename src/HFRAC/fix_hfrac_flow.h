@@ -225,6 +225,10 @@ class FixHFRACFlow : public Fix, public HFRAC_NS::RelaxListener, public HFRAC_NS
   // cache_p and boundary values in cache_bnd (post_force)
   std::vector<double> cache_p, cache_bnd, cache_val;
   std::vector<char> cache_have;
+  // per node the tags of the discs whose samples or force read it (node_tags)
+  std::vector<int> node_tag_ptr;
+  std::vector<tagint> node_tag;
+  void node_tags();
 
   void fracture_reach(double *out) const;
   // fracture_reach's values, searched at broken_version (counts the changes of broken)

@@ -978,8 +978,9 @@ void FixHFRACRelax::assemble_local(std::vector<double> &elems)
       if (j >= nlocal && !force->newton_pair && tag[j] < tag[i]) continue;
       if (loose_free && (is_loose(tag[i]) || is_loose(tag[j]))) continue;    // as the pair style
       const double dx = x[j][0] - x[i][0], dy = x[j][1] - x[i][1];
-      const double r2 = dx * dx + dy * dy, dc = contact->contact_distance(i, j);
-      if (r2 >= dc * dc) continue;
+      const double r2 = dx * dx + dy * dy;
+      double dc;
+      if (!contact->touching(i, j, r2, dc)) continue;
       // the exact Hessian of the contact energy: k n n^T - (f / r) (I - n n^T), f the repulsive
       // force. Without its (negative) geometric part Newton converged only linearly next to
       // discs held by one beam and pressed into contact (measured on in.well, packing seed 1:

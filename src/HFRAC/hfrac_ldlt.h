@@ -45,16 +45,15 @@ namespace HFRAC_NS {
     }
 
     /* x = K^-1 b: Eigen's solve (P, L, D^-1, L^T, P^T), its operations in its order (the same
-       values), but for the backward sweep's reads of L. That sweep runs over the columns in
-       descending order and over each column's rows in ascending order, so its reads of L
-       jump back by a column after each column, which the hardware's prefetch does not follow:
-       on the 200 x 200 vertical well's factor (1.4e5 unknowns, 1.4e7 entries) the backward
-       sweep took 22 ms against 7.5 ms for the forward one, and 7.1 ms for the same entries
-       read in descending order throughout. It reads a copy of L laid out by descending
-       column instead (each column's rows still ascending), made from the second solve after
-       a factorisation (a single solve, of the damped steps' factors, does not pay for the
-       copy) and kept by modify. Measured there: 32 ms for Eigen's solve, see bench/README.md
-       (./hfrac bench cholmod) for this one. */
+       values), but for where the backward sweep reads L. That sweep runs over the columns in
+       descending order and over each column's rows in ascending order, so its reads jump back
+       by a column after each column, which the hardware's prefetch does not follow: on a
+       200 x 200 packing's factor (1.4e5 unknowns, 1.4e7 entries) it took 22 ms against 7.5 ms
+       for the forward sweep, and 7.1 ms for the same entries read in descending order
+       throughout. It reads a copy of L laid out by descending column instead (each column's
+       rows still ascending), made at the second solve after a factorisation (a single solve,
+       of a damped step's factor, does not pay for the copy) and kept by modify. Measured
+       (./hfrac bench cholmod, bench/README.md): 16.9 ms against Eigen's 31.8 ms there. */
     Eigen::VectorXd solve(const Eigen::VectorXd &b) const
     {
       if (m_info != Eigen::Success || m_matrix.nonZeros() == 0 || ++solves < 2)

@@ -59,6 +59,18 @@ double PairHFRACContact::contact_distance(int i, int j) const
   return dc;
 }
 
+/* true if discs i and j at squared distance rsq are closer than their contact distance dc. dc is
+   at most r_i + r_j: most pairs of the list are farther apart than that, and are passed over
+   before their reference distance is looked up (measured on the 200 x 200 vertical well:
+   contact_distance was 1.9 % of the run's samples, the pair's compute 1.6 %) */
+bool PairHFRACContact::touching(int i, int j, double rsq, double &dc) const
+{
+  const double rsum = atom->radius[i] + atom->radius[j];
+  if (rsq >= rsum * rsum) return false;
+  dc = contact_distance(i, j);
+  return rsq < dc * dc;
+}
+
 /* ---------------------------------------------------------------------- */
 
 void PairHFRACContact::compute(int eflag, int vflag)
@@ -92,8 +104,8 @@ void PairHFRACContact::compute(int eflag, int vflag)
       const double delx = x[i][0] - x[j][0];
       const double dely = x[i][1] - x[j][1];
       const double rsq = delx * delx + dely * dely;
-      const double dc = contact_distance(i, j);
-      if (rsq >= dc * dc) continue;
+      double dc;
+      if (!touching(i, j, rsq, dc)) continue;
       const double r = std::sqrt(rsq);
       double energy, force, stiff;
       law(dc - r, kc[itype][type[j]], dc, energy, force, stiff);

@@ -36,6 +36,7 @@ class PairHFRACContact : public Pair {
 
   // contact distance of local atoms i, j: r_i + r_j, or the reference distance if smaller
   double contact_distance(int i, int j) const;
+  bool touching(int i, int j, double rsq, double &dc) const;
   double stiffness(int itype, int jtype) const { return kc[itype][jtype]; }
 
   // discs (by tag, nonzero: inert) whose contacts are switched off: the loose pieces of fix
