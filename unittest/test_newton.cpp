@@ -2,7 +2,8 @@
 // LAMMPS: assembly from element blocks, the solve, the factor following changed elements, the
 // removal of a beam from matrix and factor, the damped solve and the solve over the reach of a
 // few dofs (hfrac_ldlt.h solve_on), each against a dense solve of the matrix the elements make;
-// and the solve over the copy of L by descending column against Eigen's own, bit for bit.
+// and the solve over the copy of L by descending column and the product by node blocks against
+// Eigen's own, bit for bit.
 #include "hfrac_newton.h"
 
 #include <Eigen/Dense>
@@ -262,6 +263,19 @@ TEST(NewtonSolver, SolveOverTheDescendingCopyIsEigensBitForBit)
   ASSERT_TRUE(s.factor());
   same(rhs);
   same(rhs);
+}
+
+TEST(NewtonSolver, ProductByNodeBlocksIsEigensBitForBit)
+{
+  std::mt19937 rng(7);
+  Case c(12, 9, rng);
+  NewtonSolver s;
+  load(s, c);
+  const Eigen::VectorXd x = random_rhs(3 * c.nmobile, rng);
+  Eigen::VectorXd y;
+  s.product(x, y);
+  const Eigen::VectorXd ref = s.K * x;
+  for (int i = 0; i < ref.size(); i++) ASSERT_EQ(y[i], ref[i]) << "row " << i;
 }
 
 // the elements in a shuffled order (beams, contacts on the same pairs, tethers with tlo = thi)
