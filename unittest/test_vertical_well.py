@@ -135,6 +135,30 @@ def test_scene_measures_and_pictures(small):
     assert len(m.cells_dict["line"]) > 0
 
 
+def test_looser_tolerances_break_the_same_beams_within_the_coupling_tolerance(small, tmp_path):
+    # README, Error against run time: fix hfrac/relax tol 1e-6 and couple tol 1e-3 instead of
+    # 1e-8 and 1e-6. The coupling's test bounds the change of the pressures between its last
+    # iterates by 1e-3 of the largest, so the wellbore pressure may differ by about that.
+    out, par = small
+    vertical.analyse(out, "high", WIDTH, 2, 1.0, par)
+    loose, par2 = scene(tmp_path, "loose", tol=1e-6, couple="1e-3 100")
+    vertical.analyse(loose, "high", WIDTH, 2, 1.0, par2)
+    d = fracture.against(loose, out)
+    assert d["same_breaks"] and d["first_different_break"] is None
+    assert d["wellbore_pressure"] < 1e-3
+    assert d["length"] < 1e-3    # the same broken beams: the same graph, about the same shape
+    assert d["max_aperture"] < 1e-3
+    assert fracture.against(out, out) == {"same_breaks": True, "first_different_break": None,
+                                          "wellbore_pressure": 0.0, "length": 0.0,
+                                          "max_aperture": 0.0}
+    # a break sequence that differs is found at its first different beam
+    rows = [l for l in open(os.path.join(loose, "breaks.txt")) if not l.startswith("#")]
+    with open(os.path.join(loose, "breaks.txt"), "w") as f:
+        f.writelines(rows[:1] + rows[2:3] + rows[1:2] + rows[3:])
+    d = fracture.against(loose, out)
+    assert not d["same_breaks"] and d["first_different_break"] == 2
+
+
 def test_the_scene_on_two_ranks_breaks_the_same_beams(small, tmp_path):
     out, _ = small
     two, _ = scene(tmp_path, "np2", np_=2)

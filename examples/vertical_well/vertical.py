@@ -335,6 +335,14 @@ def main(argv=None):
                     help="fix hfrac/flow monolithic (default rescue)")
     ap.add_argument("--scheme", default="coupled", choices=sorted(SCHEMES),
                     help="coupled (default) or the paper's staggered scheme (README)")
+    ap.add_argument("--tol", type=float, default=1e-8,
+                    help="fix hfrac/relax tol (default 1e-8; README: Error against run time)")
+    ap.add_argument("--couple-tol", type=float, default=1e-6,
+                    help="fix hfrac/flow couple tol (default 1e-6; README: Error against run time)")
+    ap.add_argument("--against", default=None,
+                    help="a directory of runs of the same cases and seeds (another --out): each "
+                         "run's result.json gets its differences from that run (hfrac.fracture."
+                         "against) under 'against', printed too")
     ap.add_argument("--movie", action="store_true", help="write growth.mp4 (needs ffmpeg)")
     ap.add_argument("--progress", action="store_true")
     ap.add_argument("--out", default=os.path.join(os.getcwd(), "vertical_well"))
@@ -358,7 +366,8 @@ def main(argv=None):
             try:
                 wall, par = run_case(out, case, a.width, seed, a.np, a.steps, a.dt, a.progress,
                                      a.matrix,
-                                     extra=dict(SCHEMES[a.scheme], pot=a.pot,
+                                     extra=dict({"tol": a.tol, "couple": f"{a.couple_tol:g} 100"},
+                                                **SCHEMES[a.scheme], pot=a.pot,
                                                 **({"hold": a.hold} if a.hold else {}),
                                                 **({"loose": a.loose} if a.loose else {}),
                                                 mono=a.monolithic),
@@ -375,6 +384,10 @@ def main(argv=None):
                     results.append(res)
                     continue
             res = analyse(out, name, a.width, seed, wall, par, a.np, failed)
+            if a.against:
+                res["against"] = fracture.against(out, os.path.join(a.against, f"{name}_s{seed}"))
+                write_json(os.path.join(out, "result.json"), res)
+                print(f"  against {a.against}: {res['against']}", flush=True)
             pictures(out, res, a.movie)
             p = res["pattern"]
             print(f"  {res['broken']} broken beams in {wall:.0f} s ({res['s_per_broken_beam']:.2f} s "

@@ -20,6 +20,7 @@ Measures (`pattern`):
   component that holds the node "well"): `fed_throats`, `fed_tips`, `fed_branch_points`; they
   leave out the microcracks beside and ahead of it, which count as tips of their own.
 """
+import json
 import math
 import os
 import shutil
@@ -61,6 +62,31 @@ def read_steps(path):
     rev = np.atleast_2d(np.loadtxt(path, comments="#"))[::-1]
     _, keep = np.unique(rev[:, 0], return_index=True)    # sorted by time
     return rev[keep]
+
+
+def against(run, ref):
+    """A run's differences from a reference run of the same scene (the directories of their
+    breaks.txt, steps.txt and result.json): whether the same beams broke in the same order, the
+    first break that differs (1-based; None), the largest difference of the wellbore pressure
+    over the steps both reached, relative to the reference's largest, and the relative
+    differences of the fracture length and the largest aperture at the end."""
+    a, b = read_breaks(os.path.join(run, "breaks.txt")), read_breaks(os.path.join(ref, "breaks.txt"))
+    pairs_a = [tuple(r) for r in a[:, 1:3].astype(int)]
+    pairs_b = [tuple(r) for r in b[:, 1:3].astype(int)]
+    n = min(len(pairs_a), len(pairs_b))
+    first = next((i + 1 for i in range(n) if pairs_a[i] != pairs_b[i]), None)
+    if first is None and len(pairs_a) != len(pairs_b):
+        first = n + 1
+    sa, sb = read_steps(os.path.join(run, "steps.txt")), read_steps(os.path.join(ref, "steps.txt"))
+    m = min(len(sa), len(sb))
+    dp = float(np.max(np.abs(sa[:m, 1] - sb[:m, 1])) / max(np.max(np.abs(sb[:m, 1])), 1e-300))
+    with open(os.path.join(run, "result.json")) as f:
+        ra = json.load(f)["pattern"]
+    with open(os.path.join(ref, "result.json")) as f:
+        rb = json.load(f)["pattern"]
+    rel = lambda k: abs(ra[k] - rb[k]) / max(abs(rb[k]), 1e-300)    # noqa: E731
+    return {"same_breaks": first is None, "first_different_break": first,
+            "wellbore_pressure": dp, "length": rel("length"), "max_aperture": rel("max_aperture")}
 
 
 class Frame:
