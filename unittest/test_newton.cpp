@@ -229,7 +229,7 @@ TEST(NewtonSolver, SolveOnTheReachMatchesTheFullSolve)
   EXPECT_TRUE(s.exact());
 }
 
-TEST(NewtonSolver, SolveOverTheDescendingCopyIsEigensBitForBit)
+TEST(NewtonSolver, SolveAndProductAreEigensBitForBit)
 {
   std::mt19937 rng(6);
   Case c(30, 20, rng);
@@ -263,19 +263,11 @@ TEST(NewtonSolver, SolveOverTheDescendingCopyIsEigensBitForBit)
   ASSERT_TRUE(s.factor());
   same(rhs);
   same(rhs);
-}
-
-TEST(NewtonSolver, ProductByNodeBlocksIsEigensBitForBit)
-{
-  std::mt19937 rng(7);
-  Case c(12, 9, rng);
-  NewtonSolver s;
-  load(s, c);
-  const Eigen::VectorXd x = random_rhs(3 * c.nmobile, rng);
+  // CG's product by node blocks
   Eigen::VectorXd y;
-  s.product(x, y);
-  const Eigen::VectorXd ref = s.K * x;
-  for (int i = 0; i < ref.size(); i++) ASSERT_EQ(y[i], ref[i]) << "row " << i;
+  s.product(rhs, y);
+  const Eigen::VectorXd Kx = s.K * rhs;
+  for (int i = 0; i < n; i++) ASSERT_EQ(y[i], Kx[i]) << "row " << i;
 }
 
 // the elements in a shuffled order (beams, contacts on the same pairs, tethers with tlo = thi)

@@ -19,6 +19,10 @@ Measures (`pattern`):
   rings of distance from the well. The same counts for the fracture the well feeds (the graph's
   component that holds the node "well"): `fed_throats`, `fed_tips`, `fed_branch_points`; they
   leave out the microcracks beside and ahead of it, which count as tips of their own.
+
+Comparison (`against`): a run's differences from a reference run of the same scene (the break
+sequence, the wellbore pressure, the length and the largest aperture), for error against run
+time (examples/vertical_well/README.md).
 """
 import json
 import math
