@@ -56,8 +56,8 @@ namespace HFRAC_NS {
        (./hfrac bench cholmod, bench/README.md): 16.9 ms against Eigen's 31.8 ms there. */
     Eigen::VectorXd solve(const Eigen::VectorXd &b) const
     {
-      if (m_info != Eigen::Success || m_matrix.nonZeros() == 0 || ++solves < 2)
-        return Base::solve(b);
+      if (solves < 2) solves++;
+      if (m_info != Eigen::Success || m_matrix.nonZeros() == 0 || solves < 2) return Base::solve(b);
       if (!copied) copy_descending();
       const int n = m_matrix.rows();
       const int *Lp = m_matrix.outerIndexPtr(), *Li = m_matrix.innerIndexPtr();
@@ -210,7 +210,7 @@ namespace HFRAC_NS {
     mutable std::vector<int> ri;    // a cache: solve is const
     mutable std::vector<double> rx;
     mutable bool copied = false;
-    mutable int solves = 0;    // since the last factorisation
+    mutable int solves = 0;    // since the last factorisation, up to 2
     void copy_descending() const
     {
       const int n = m_matrix.rows();
