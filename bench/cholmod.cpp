@@ -4,7 +4,8 @@
 // state, the discs within 2 diameters of the bottom and top held (the uniaxial sample's bands),
 // the fix's regularisation 1e-10 k_n on the diagonal. Per matrix: the numeric factorisation, one
 // solve (Eigen's own and hfrac_ldlt.h's over its copy of L by descending column), and one removed
-// beam (its block taken out of the factor, then a solve), each the median of several repeats. Built and run by bench/cholmod.py.
+// beam (its block taken out of the factor, then a solve), each the median of several repeats.
+// Built and run by bench/cholmod.py.
 //   usage: cholmod DATAFILE REPEATS
 #include "hfrac_beam_kernel.h"
 #include "hfrac_ldlt.h"
