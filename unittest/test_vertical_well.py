@@ -4,6 +4,7 @@ import json
 import math
 import os
 import re
+import shutil
 import sys
 
 import numpy as np
@@ -157,6 +158,31 @@ def test_looser_tolerances_break_the_same_beams_within_the_coupling_tolerance(sm
         f.writelines(rows[:1] + rows[2:3] + rows[1:2] + rows[3:])
     d = fracture.against(loose, out)
     assert not d["same_breaks"] and d["first_different_break"] == 2
+
+
+def test_against_compares_a_run_of_another_time_step_at_the_same_times(small, tmp_path):
+    # a run whose steps are every other step of the reference (twice its time step, the same
+    # pressures at those times): against compares the reference's pressures with the run's
+    # linear interpolation, so the difference is the interpolation's error at the skipped
+    # steps, not the pressures of other times (row by row, the first row of the run, t = 2 dt,
+    # met the reference's t = dt)
+    out, par = small
+    if not os.path.exists(os.path.join(out, "result.json")):
+        vertical.analyse(out, "high", WIDTH, 2, 1.0, par)
+    coarse = os.path.join(str(tmp_path), "coarse")
+    os.makedirs(coarse)
+    for f in ("breaks.txt", "result.json"):
+        shutil.copy(os.path.join(out, f), coarse)
+    s = fracture.read_steps(os.path.join(out, "steps.txt"))
+    np.savetxt(os.path.join(coarse, "steps.txt"), s[::2])
+    t, p = s[:, 0], s[:, 1]
+    m = len(s) - 1 if len(s) % 2 == 0 else len(s)    # the reference's times the run reaches
+    mid = 0.5 * (p[0:m - 2:2] + p[2:m:2])             # the interpolation at the skipped steps
+    expect = np.max(np.abs(mid - p[1:m - 1:2])) / np.max(np.abs(p[:m]))
+    assert np.allclose(t[1:m - 1:2], 0.5 * (t[0:m - 2:2] + t[2:m:2]))    # equal steps
+    d = fracture.against(coarse, out)
+    assert d["same_breaks"]
+    assert d["wellbore_pressure"] == pytest.approx(expect, rel=1e-12, abs=1e-15)
 
 
 def test_the_scene_on_two_ranks_breaks_the_same_beams(small, tmp_path):

@@ -72,8 +72,10 @@ def against(run, ref):
     """A run's differences from a reference run of the same scene (the directories of their
     breaks.txt, steps.txt and result.json): whether the same beams broke in the same order, the
     first break that differs (1-based; None), the largest difference of the wellbore pressure
-    over the steps both reached, relative to the reference's largest, and the relative
-    differences of the fracture length and the largest aperture at the end."""
+    over the times both reached (the run's pressure interpolated linearly to the reference's
+    step times, so that runs of another time step compare at the same times), relative to the
+    reference's largest, and the relative differences of the fracture length and the largest
+    aperture at the end."""
     a, b = read_breaks(os.path.join(run, "breaks.txt")), read_breaks(os.path.join(ref, "breaks.txt"))
     pairs_a = [tuple(r) for r in a[:, 1:3].astype(int)]
     pairs_b = [tuple(r) for r in b[:, 1:3].astype(int)]
@@ -82,8 +84,10 @@ def against(run, ref):
     if first is None and len(pairs_a) != len(pairs_b):
         first = n + 1
     sa, sb = read_steps(os.path.join(run, "steps.txt")), read_steps(os.path.join(ref, "steps.txt"))
-    m = min(len(sa), len(sb))
-    dp = float(np.max(np.abs(sa[:m, 1] - sb[:m, 1])) / max(np.max(np.abs(sb[:m, 1])), 1e-300))
+    # until this compared row by row, a run at another time step was compared at other times
+    tb = sb[(sb[:, 0] >= sa[0, 0]) & (sb[:, 0] <= sa[-1, 0])]
+    pa = np.interp(tb[:, 0], sa[:, 0], sa[:, 1])    # exact at the run's own step times
+    dp = float(np.max(np.abs(pa - tb[:, 1])) / max(np.max(np.abs(tb[:, 1])), 1e-300))
     with open(os.path.join(run, "result.json")) as f:
         ra = json.load(f)["pattern"]
     with open(os.path.join(ref, "result.json")) as f:
