@@ -161,3 +161,29 @@ def test_a_failed_run_is_one_line_with_its_error():
                      "stopped at residual 2 > tol 1e-06 (src/HFRAC/fix_hfrac_relax.cpp:553)\nLast command: run\n")
     assert failure(e) == ("lmp failed in /x/eval03/tension1: Fix hfrac/relax stopped at residual 2 > "
                           "tol 1e-06 (src/HFRAC/fix_hfrac_relax.cpp:553)")
+
+
+@pytest.mark.parametrize("argv, says", [
+    (["--de", "0"], "--de must be a positive number"),
+    (["--width", "-20"], "--width must be a positive number"),
+    (["--steps", "0"], "--steps, --maxiter and --np must be at least 1"),
+])
+def test_the_uniaxial_driver_refuses_bad_options(argv, says, tmp_path, capsys):
+    sys.path.insert(0, os.path.join(TOP, "examples", "uniaxial"))
+    import run as uniaxial
+    with pytest.raises(SystemExit) as e:
+        uniaxial.main(argv + ["--out", str(tmp_path / "out")])
+    assert e.value.code == 2
+    assert says in capsys.readouterr().err.strip().splitlines()[-1]
+    assert not (tmp_path / "out").exists()
+
+
+def test_a_load_step_too_large_to_fit_e_and_nu_ends_with_one_line(tmp_path):
+    # de 1e-2 is 3 times eps_c: the sample breaks in its first step, and no two steps below
+    # half the peak are left to fit E and nu. The run ends with the calibration's message
+    sys.path.insert(0, os.path.join(TOP, "examples", "uniaxial"))
+    import run as uniaxial
+    with pytest.raises(SystemExit) as e:
+        uniaxial.main(["--width", "20", "--height", "40", "--de", "1e-2", "--no-plots",
+                       "--out", str(tmp_path / "out")])
+    assert "fewer than two load steps below half the peak" in str(e.value.code)

@@ -447,3 +447,16 @@ def test_run_steps_out_of_range_is_refused():
         p = crack_cli(argv, 60)
         assert p.returncode == 2
         assert "--run-steps is for kgd and must lie in [1, --steps = " in p.stderr.splitlines()[-1]
+
+
+@pytest.mark.parametrize("argv, says", [
+    (["kgd", "--steps", "0"], "--steps must be at least 1"),
+    (["sneddon", "--width", "0"], "--a and --width positive"),
+    (["toughness", "--a", "6", "-1"], "--a and --width positive"),
+])
+def test_bad_lengths_and_steps_stop_with_one_line(argv, says, tmp_path, capsys):
+    with pytest.raises(SystemExit) as e:
+        crack.main(argv + ["--out", str(tmp_path / "out")])
+    assert e.value.code == 2
+    assert says in capsys.readouterr().err.strip().splitlines()[-1]
+    assert not (tmp_path / "out").exists()

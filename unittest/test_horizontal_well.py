@@ -155,6 +155,7 @@ def test_a_crack_that_drifts_past_the_midline_stays_its_perforations():
 
 
 @pytest.mark.parametrize("argv, says", [
+    (["--steps", "0"], "--steps and --np must be at least 1"),
     (["--Km", "0"], "--Km must be a positive number"),
     (["--E0", "-30"], "--E0 must be a positive number"),
     (["--E0", "nan"], "--E0 must be a positive number"),

@@ -250,6 +250,46 @@ def test_box_dimension_of_a_line_and_a_plane():
     assert 0.8 < D - fracture.box_dimension(line, 2.0, 25.0)[0] < 1.2
 
 
+@pytest.mark.parametrize("argv, says", [
+    (["--steps", "0"], "--steps, --np and --seeds must be at least 1"),
+    (["--seeds", "1", "0"], "--steps, --np and --seeds must be at least 1"),
+    (["--dt", "-0.5"], "--dt positive"),
+    (["--width", "3"], "--width above the well's diameter 4"),
+    (["--against", "/nonexistent"], "--against: /nonexistent/high_s1 has no breaks.txt"),
+])
+def test_bad_options_stop_with_one_line_before_any_run(argv, says, tmp_path, capsys):
+    with pytest.raises(SystemExit) as e:
+        vertical.main(argv + ["--out", str(tmp_path)])
+    assert e.value.code == 2
+    assert says in capsys.readouterr().err.strip().splitlines()[-1]
+    assert not list(tmp_path.iterdir())    # nothing run
+
+
+@pytest.mark.parametrize("argv, says", [
+    (["--steps", "0"], "--steps and --seed must be at least 1"),
+    (["--width", "4"], "--width above the well's diameter 4"),
+])
+def test_the_python_driver_refuses_bad_options(argv, says, tmp_path, capsys):
+    sys.path.insert(0, os.path.join(TOP, "examples", "vertical_well"))
+    import python_driver
+    with pytest.raises(SystemExit):
+        python_driver.main(argv + ["--out", str(tmp_path)])
+    assert says in capsys.readouterr().err.strip().splitlines()[-1]
+    assert not list(tmp_path.iterdir())
+
+
+def test_a_run_shorter_than_the_dump_interval_is_measured(tmp_path):
+    # 3 steps, before the first break (at t = 8 on this packing at 100 x 100; here 40 x 40) and
+    # before the 10-step dump: the run's last step is dumped and measured; no breakdown
+    out = os.path.join(str(tmp_path), "short")
+    vertical.main(["--width", str(WIDTH), "--seeds", "2", "--steps", "3", "--out", out])
+    res = json.load(open(os.path.join(out, "high_s2", "result.json")))
+    assert res["steps"] == 3 and res["frame_step"] == 3 and res["broken"] == 0
+    assert math.isnan(res["pressures"]["breakdown"]) and math.isnan(res["s_per_broken_beam"])
+    # the well is sealed: the injected fluid is in the wellbore's storage and the matrix only
+    assert res["pressures"]["max"] > 0.0
+
+
 def test_the_python_driver_runs_the_scene(tmp_path):
     import subprocess
     from hfrac.run import clean_env

@@ -614,6 +614,8 @@ def main(argv=None):
                          "constants; kgd: one of crack.LATTICES)")
     ap.add_argument("--out", default="crack_out")
     a = ap.parse_args(argv)
+    if a.steps < 1 or not all(x > 0.0 for x in a.a) or (a.width is not None and not a.width > 0.0):
+        ap.error("--steps must be at least 1, --a and --width positive")
     if a.pot and a.case == "kgd" and a.pot not in LATTICES:
         ap.error(f"kgd --pot needs the lattice's E', nu and K_Ic (crack.LATTICES): one of "
                  f"{', '.join(sorted(LATTICES))}, not {a.pot}")

@@ -110,7 +110,8 @@ def run(out, seed, np_=1, steps=400, dt=0.5, progress=False, K_m=K_M, surround=N
          "q": par["q"], "wstore": wellbore_area(), "lam": par["lam"], "km": par["km"],
          "aperture": vertical.APERTURE, "fstore": par["fstore"], "sxx": par["sxx"],
          "syy": par["syy"], "pw0": par["sxx"], "dt": dt, "steps": steps, "ystop": YSTOP,
-         "seed": seed, "dump": 10, "surround": surround, "loose": loose,
+         # a run shorter than the dump interval would end without a frame to measure
+         "seed": seed, "dump": min(10, steps), "surround": surround, "loose": loose,
          "hold": hold, "matrix": matrix, "pot": pot, "mono": mono}
     v.update({f"p{k + 1}": x for k, x in enumerate(PERFS)})
     for f in ("breaks.txt", "steps.txt"):
@@ -223,7 +224,7 @@ def analyse(out, seed, wall, par, stopped=None):
     res = {"seed": seed, "wall_s": wall, "inputs": par, "steps": int(len(st)), "stopped": stopped,
            "ended": ended(st, stopped), "time": float(st[-1, 0]), "broken": int(len(br))}
     res.update(hrun.log_times(os.path.join(out, "log.lammps")))
-    res["s_per_broken_beam"] = wall / max(len(br), 1)
+    res["s_per_broken_beam"] = wall / len(br) if len(br) else float("nan")
     res["pattern"] = fracture.pattern(last, br, (0.5 * (X0 + X1), 0.0))
     res["pressures"] = fracture.pressures(st)
     eff = fracture.efficiency(st, store=wellbore_area(), p0=par["sxx"])    # it starts at sxx
@@ -337,6 +338,8 @@ def main(argv=None):
     ap.add_argument("--progress", action="store_true")
     ap.add_argument("--out", default=os.path.join(os.getcwd(), "horizontal_well"))
     a = ap.parse_args(argv)
+    if a.steps < 1 or a.np < 1:
+        ap.error("--steps and --np must be at least 1")
     for name in ("Km", "E0"):
         if not (math.isfinite(getattr(a, name)) and getattr(a, name) > 0.0):
             ap.error(f"--{name} must be a positive number, not {getattr(a, name)}")

@@ -10,6 +10,7 @@ and fields.png (axial stress before and after failure, and the crack pattern, li
 """
 import argparse
 import json
+import math
 import os
 import subprocess
 import sys
@@ -196,6 +197,13 @@ def main(argv=None):
     ap.add_argument("--no-plots", action="store_true")
     ap.add_argument("--out", default=os.path.join(HERE, "out"))
     args = ap.parse_args(argv)
+    for name in ("width", "height", "de", "tol"):
+        v = getattr(args, name)
+        if v is not None and not (math.isfinite(v) and v > 0.0):
+            ap.error(f"--{name} must be a positive number, not {v}")
+    if (args.steps is not None and args.steps < 1) or args.np < 1 or \
+            (args.maxiter is not None and args.maxiter < 1):
+        ap.error("--steps, --maxiter and --np must be at least 1")
     if args.de is None:
         args.de = 2e-5 if args.mode == "tension" else 1e-4
     if args.steps is None:
@@ -212,7 +220,11 @@ def main(argv=None):
         args.midstop = "no" if args.mode == "tension" else "yes"
     args.out = os.path.abspath(args.out)
     wall = run(args)
-    res, s, ip = analyse(args, wall)
+    from hfrac.calibrate import CalibrationError
+    try:
+        res, s, ip = analyse(args, wall)
+    except CalibrationError as e:    # a run that E and nu cannot be fitted to: one line
+        sys.exit(f"run.py: error: {e}")
     if not args.no_plots:
         plots(args, res, s, ip)
     p = PAPER[args.mode]

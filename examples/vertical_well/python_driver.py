@@ -33,6 +33,9 @@ def main(argv=None):
     ap.add_argument("--steps", type=int, default=400)
     ap.add_argument("--out", default=os.path.join(os.getcwd(), "python_driver"))
     a = ap.parse_args(argv)
+    if a.steps < 1 or a.seed < 1 or not a.width > 2.0 * vertical.RW:
+        ap.error(f"--steps and --seed must be at least 1, --width above the well's diameter "
+                 f"{2.0 * vertical.RW:g}")
     out = os.path.abspath(a.out)
     os.makedirs(os.path.join(out, "frames"), exist_ok=True)
     w, c, rw = a.width, 0.5 * a.width, vertical.RW

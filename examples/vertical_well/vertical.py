@@ -18,6 +18,7 @@ import math
 import os
 import sys
 import time
+import warnings
 
 import numpy as np
 
@@ -103,7 +104,9 @@ def run_case(out, case, width, seed, np_=1, steps=400, dt=0.5, progress=False, m
     v = {"data": "well.data", "width": width, "xc": c, "yc": c, "rw": RW,
          "wstore": math.pi * RW * RW, "q": par["q"], "lam": par["lam"], "km": par["km"],
          "aperture": APERTURE, "fstore": par["fstore"], "s": S_CONF, "dt": dt, "steps": steps,
-         "rstop": 0.35 * width, "matrix": matrix, "seed": seed, "dump": 10}
+         "rstop": 0.35 * width, "matrix": matrix, "seed": seed,
+         # a run shorter than the dump interval would end without a frame to measure
+         "dump": min(10, steps)}
     v.update(extra or {})
     for f in ("breaks.txt", "steps.txt"):
         if os.path.exists(os.path.join(out, f)):
@@ -177,7 +180,7 @@ def analyse(out, case, width, seed, wall, par, np_=1, failed=None):
         res.update({k: None for k in ("loop_s", "relax_s", "flow_s", "coupling_solves",
                                       "unconverged_relaxations")})
     res["broken"] = int(len(br))
-    res["s_per_broken_beam"] = wall / max(len(br), 1)
+    res["s_per_broken_beam"] = wall / len(br) if len(br) else float("nan")
     res["pattern"] = fracture.pattern(last, br, c)
     res["pore_pressure_range"] = [float(last.pores[:, 2].min()), float(last.pores[:, 2].max())]
     res["history"] = [fracture.pattern(fracture.Frame(prefix, s), br, c) for s in fsteps]
@@ -288,8 +291,10 @@ def summary(results):
             continue
         for k, f in keys:
             v = np.array([f(r) for r in rs], dtype=float)
-            out[case][k] = {"mean": float(np.nanmean(v)), "sd": float(np.nanstd(v)),
-                            "values": v.tolist()}
+            with warnings.catch_warnings():    # a measure undefined on every run: nan
+                warnings.simplefilter("ignore", RuntimeWarning)
+                mean, sd = float(np.nanmean(v)), float(np.nanstd(v))
+            out[case][k] = {"mean": mean, "sd": sd, "values": v.tolist()}
     return out
 
 
@@ -349,6 +354,20 @@ def main(argv=None):
     ap.add_argument("--summary", action="store_true",
                     help="only gather OUT/*/result.json into OUT/summary.json and summary.md")
     a = ap.parse_args(argv)
+    if a.steps < 1 or a.np < 1 or min(a.seeds) < 1 or not a.dt > 0.0 or not a.width > 2.0 * RW:
+        ap.error(f"--steps, --np and --seeds must be at least 1, --dt positive, --width above "
+                 f"the well's diameter {2.0 * RW:g}")
+    if a.against and not a.summary:
+        # checked before the runs, not after them
+        for case in a.cases:
+            name = case if a.scheme == "coupled" else f"{a.scheme}_{case}"
+            for seed in a.seeds:
+                ref = os.path.join(a.against, f"{name}_s{seed}")
+                missing = [f for f in ("breaks.txt", "steps.txt", "result.json")
+                           if not os.path.exists(os.path.join(ref, f))]
+                if missing:
+                    ap.error(f"--against: {ref} has no {', '.join(missing)} (a run of "
+                             f"{name}, packing seed {seed}, with --out {a.against})")
     results = []
     if a.summary:
         for d in sorted(os.listdir(a.out)):

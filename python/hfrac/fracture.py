@@ -29,6 +29,7 @@ import math
 import os
 import shutil
 import subprocess
+import warnings
 
 import numpy as np
 
@@ -55,8 +56,10 @@ def read_data(path):
 
 def read_breaks(path):
     """fix hfrac/relax's log: one row per broken beam (step, tag1, tag2, tau, x, y, strain, phi,
-    total)."""
-    a = np.loadtxt(path, comments="#", ndmin=2)
+    total); none before the first break."""
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", "loadtxt: input contained no data")
+        a = np.loadtxt(path, comments="#", ndmin=2)
     return a.reshape(-1, 9)
 
 
@@ -262,10 +265,14 @@ def efficiency(steps, store=0.0, p0=0.0):
 def pressures(steps):
     """Breakdown pressure (the wellbore pressure at the step before the first broken beam's
     step ends, the peak of the loading) and propagation pressure (the median over the second
-    half of the steps that broke beams)."""
+    half of the steps that broke beams); nan without a broken beam (the largest pressure
+    reached is then no breakdown)."""
     t, pw = steps[:, 0], steps[:, 1]
     nb = steps[:, 5]
-    first = int(np.argmax(nb > 0)) if (nb > 0).any() else len(nb) - 1
+    if not (nb > 0).any():
+        return {"breakdown": float("nan"), "t_breakdown": float("nan"),
+                "propagation": float("nan"), "max": float(pw.max())}
+    first = int(np.argmax(nb > 0))
     breakdown = float(pw[:first + 1].max())
     growing = np.where(np.diff(np.concatenate([[0], nb])) > 0)[0]
     late = growing[len(growing) // 2:]
