@@ -256,6 +256,9 @@ def test_box_dimension_of_a_line_and_a_plane():
     (["--dt", "-0.5"], "--dt positive"),
     (["--width", "3"], "--width above the well's diameter 4"),
     (["--against", "/nonexistent"], "--against: /nonexistent/high_s1 has no breaks.txt"),
+    (["--cases", "medium"], "argument --cases: invalid choice: 'medium'"),
+    (["--Km", "0"], "--Km must be a positive number"),
+    (["--hold", "tight"], '--hold must be free, hold or "tether K"'),
 ])
 def test_bad_options_stop_with_one_line_before_any_run(argv, says, tmp_path, capsys):
     with pytest.raises(SystemExit) as e:
@@ -263,6 +266,17 @@ def test_bad_options_stop_with_one_line_before_any_run(argv, says, tmp_path, cap
     assert e.value.code == 2
     assert says in capsys.readouterr().err.strip().splitlines()[-1]
     assert not list(tmp_path.iterdir())    # nothing run
+
+
+def test_hold_and_loose_replace_the_schemes_settings(tmp_path):
+    # both are among the scheme's settings (SCHEMES); given twice to dict(), either option
+    # was a TypeError before any run
+    out = os.path.join(str(tmp_path), "opts")
+    vertical.main(["--width", "30", "--steps", "1", "--hold", "tether 0.01", "--loose", "wall",
+                   "--out", out])
+    log = open(os.path.join(out, "high_s1", "log.lammps")).read()
+    assert re.search(r"^fix qs .* loose tether 0\.01 ", log, re.M)
+    assert re.search(r"^fix flow .* loose wall ", log, re.M)
 
 
 @pytest.mark.parametrize("argv, says", [

@@ -16,6 +16,7 @@ import argparse
 import json
 import math
 import os
+import re
 import sys
 import time
 import warnings
@@ -315,7 +316,7 @@ def markdown(summ):
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--cases", nargs="+", default=["high"])
+    ap.add_argument("--cases", nargs="+", default=["high"], choices=["high", "half", "lowvisc"])
     ap.add_argument("--seeds", nargs="+", type=int, default=[1])
     ap.add_argument("--width", type=float, default=100.0)
     ap.add_argument("--steps", type=int, default=400)
@@ -354,6 +355,10 @@ def main(argv=None):
     ap.add_argument("--summary", action="store_true",
                     help="only gather OUT/*/result.json into OUT/summary.json and summary.md")
     a = ap.parse_args(argv)
+    if not (math.isfinite(a.Km) and a.Km > 0.0):
+        ap.error(f"--Km must be a positive number, not {a.Km}")
+    if a.hold and not re.fullmatch(r"free|hold|tether\s+[0-9.eE+-]+", a.hold.strip()):
+        ap.error(f'--hold must be free, hold or "tether K", not {a.hold!r}')
     if a.steps < 1 or a.np < 1 or min(a.seeds) < 1 or not a.dt > 0.0 or not a.width > 2.0 * RW:
         ap.error(f"--steps, --np and --seeds must be at least 1, --dt positive, --width above "
                  f"the well's diameter {2.0 * RW:g}")
@@ -368,6 +373,14 @@ def main(argv=None):
                 if missing:
                     ap.error(f"--against: {ref} has no {', '.join(missing)} (a run of "
                              f"{name}, packing seed {seed}, with --out {a.against})")
+    # the scheme's settings, then the options that replace them (--hold and --loose: a
+    # keyword given twice to dict() was a TypeError, so that neither option could be used)
+    extra = {"tol": a.tol, "couple": f"{a.couple_tol:g} 100", **SCHEMES[a.scheme], "pot": a.pot,
+             "mono": a.monolithic}
+    if a.hold:
+        extra["hold"] = a.hold
+    if a.loose:
+        extra["loose"] = a.loose
     results = []
     if a.summary:
         for d in sorted(os.listdir(a.out)):
@@ -385,11 +398,7 @@ def main(argv=None):
             try:
                 wall, par = run_case(out, case, a.width, seed, a.np, a.steps, a.dt, a.progress,
                                      a.matrix,
-                                     extra=dict({"tol": a.tol, "couple": f"{a.couple_tol:g} 100"},
-                                                **SCHEMES[a.scheme], pot=a.pot,
-                                                **({"hold": a.hold} if a.hold else {}),
-                                                **({"loose": a.loose} if a.loose else {}),
-                                                mono=a.monolithic),
+                                     extra=extra,
                                      K_m_high=a.Km)
             except RuntimeError as e:
                 # a run that stops with an error is reported, with its message, and the others
