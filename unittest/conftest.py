@@ -129,3 +129,13 @@ def lmps():
     yield make
     for lmp in reversed(made):
         lmp.close()
+
+
+def refused(main, argv, says, capsys, out):
+    """A driver's main(argv) stops with exit code 2 (argparse's error) on one line that says
+    `says`, before anything is written to out."""
+    with pytest.raises(SystemExit) as e:
+        main(argv)
+    assert e.value.code == 2
+    assert says in capsys.readouterr().err.strip().splitlines()[-1]
+    assert not os.path.exists(out) or not os.listdir(out)    # nothing run

@@ -9,7 +9,7 @@ import sys
 
 import pytest
 
-from conftest import TOP
+from conftest import TOP, refused
 from hfrac.calibrate import Params, properties
 from hfrac.run import clean_env
 
@@ -171,11 +171,8 @@ def test_a_failed_run_is_one_line_with_its_error():
 def test_the_uniaxial_driver_refuses_bad_options(argv, says, tmp_path, capsys):
     sys.path.insert(0, os.path.join(TOP, "examples", "uniaxial"))
     import run as uniaxial
-    with pytest.raises(SystemExit) as e:
-        uniaxial.main(argv + ["--out", str(tmp_path / "out")])
-    assert e.value.code == 2
-    assert says in capsys.readouterr().err.strip().splitlines()[-1]
-    assert not (tmp_path / "out").exists()
+    refused(uniaxial.main, argv + ["--out", str(tmp_path / "out")], says, capsys,
+            str(tmp_path / "out"))
 
 
 def test_a_load_step_too_large_to_fit_e_and_nu_ends_with_one_line(tmp_path):

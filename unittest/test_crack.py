@@ -6,7 +6,7 @@ import sys
 
 import pytest
 
-from conftest import TOP
+from conftest import TOP, refused
 
 sys.path.insert(0, os.path.join(TOP, "examples", "crack"))
 import crack  # noqa: E402
@@ -455,8 +455,5 @@ def test_run_steps_out_of_range_is_refused():
     (["toughness", "--a", "6", "-1"], "--a and --width positive"),
 ])
 def test_bad_lengths_and_steps_stop_with_one_line(argv, says, tmp_path, capsys):
-    with pytest.raises(SystemExit) as e:
-        crack.main(argv + ["--out", str(tmp_path / "out")])
-    assert e.value.code == 2
-    assert says in capsys.readouterr().err.strip().splitlines()[-1]
-    assert not (tmp_path / "out").exists()
+    refused(crack.main, argv + ["--out", str(tmp_path / "out")], says, capsys,
+            str(tmp_path / "out"))

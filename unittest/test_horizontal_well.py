@@ -8,7 +8,7 @@ import sys
 import numpy as np
 import pytest
 
-from conftest import TOP
+from conftest import TOP, refused
 
 sys.path.insert(0, os.path.join(TOP, "examples", "horizontal_well"))
 import horizontal  # noqa: E402
@@ -164,11 +164,7 @@ def test_a_crack_that_drifts_past_the_midline_stays_its_perforations():
     (["--pot", "granite"], "--pot: invalid choice: 'granite'"),
 ])
 def test_bad_scene_options_stop_with_one_line(argv, says, tmp_path, capsys):
-    with pytest.raises(SystemExit):
-        horizontal.main(argv + ["--out", str(tmp_path)])
-    err = capsys.readouterr().err.strip().splitlines()
-    assert says in err[-1]
-    assert not list(tmp_path.iterdir())    # nothing run
+    refused(horizontal.main, argv + ["--out", str(tmp_path)], says, capsys, str(tmp_path))
 
 
 def test_the_inputs_defaults_are_the_drivers():

@@ -10,7 +10,7 @@ import sys
 import numpy as np
 import pytest
 
-from conftest import TOP
+from conftest import TOP, refused
 
 sys.path.insert(0, os.path.join(TOP, "examples", "vertical_well"))
 import vertical  # noqa: E402
@@ -261,11 +261,7 @@ def test_box_dimension_of_a_line_and_a_plane():
     (["--hold", "tight"], '--hold must be free, hold or "tether K"'),
 ])
 def test_bad_options_stop_with_one_line_before_any_run(argv, says, tmp_path, capsys):
-    with pytest.raises(SystemExit) as e:
-        vertical.main(argv + ["--out", str(tmp_path)])
-    assert e.value.code == 2
-    assert says in capsys.readouterr().err.strip().splitlines()[-1]
-    assert not list(tmp_path.iterdir())    # nothing run
+    refused(vertical.main, argv + ["--out", str(tmp_path)], says, capsys, str(tmp_path))
 
 
 def test_hold_and_loose_replace_the_schemes_settings(tmp_path):
@@ -286,10 +282,7 @@ def test_hold_and_loose_replace_the_schemes_settings(tmp_path):
 def test_the_python_driver_refuses_bad_options(argv, says, tmp_path, capsys):
     sys.path.insert(0, os.path.join(TOP, "examples", "vertical_well"))
     import python_driver
-    with pytest.raises(SystemExit):
-        python_driver.main(argv + ["--out", str(tmp_path)])
-    assert says in capsys.readouterr().err.strip().splitlines()[-1]
-    assert not list(tmp_path.iterdir())
+    refused(python_driver.main, argv + ["--out", str(tmp_path)], says, capsys, str(tmp_path))
 
 
 def test_a_run_shorter_than_the_dump_interval_is_measured(tmp_path):
