@@ -314,6 +314,12 @@ def markdown(summ):
     return "\n".join(lines + [""] + notes) + "\n"
 
 
+def run_name(scheme, case):
+    """The case's name in results and folders (OUT/NAME_sSEED): the scheme's prefixed but
+    the coupled one's."""
+    return case if scheme == "coupled" else f"{scheme}_{case}"
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--cases", nargs="+", default=["high"], choices=["high", "half", "lowvisc"])
@@ -365,7 +371,7 @@ def main(argv=None):
     if a.against and not a.summary:
         # checked before the runs, not after them
         for case in a.cases:
-            name = case if a.scheme == "coupled" else f"{a.scheme}_{case}"
+            name = run_name(a.scheme, case)
             for seed in a.seeds:
                 ref = os.path.join(a.against, f"{name}_s{seed}")
                 missing = [f for f in ("breaks.txt", "steps.txt", "result.json")
@@ -389,7 +395,7 @@ def main(argv=None):
                 with open(f) as fj:
                     results.append(json.load(fj))
     for case in ([] if a.summary else a.cases):
-        name = case if a.scheme == "coupled" else f"{a.scheme}_{case}"
+        name = run_name(a.scheme, case)
         for seed in a.seeds:
             out = os.path.join(os.path.abspath(a.out), f"{name}_s{seed}")
             print(f"{name}, packing seed {seed}, {a.width:g} x {a.width:g}: {out}", flush=True)
