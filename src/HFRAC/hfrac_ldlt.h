@@ -125,7 +125,7 @@ namespace HFRAC_NS {
         alpha *= d / dbar;
         m_diag[j] = dbar;
         work += Lp[j + 1] - Lp[j];
-        double *R = copied ? rx.data() + (Lp[n] - Lp[j + 1] - Lp[j]) : nullptr;
+        double *R = copied ? rx.data() + shift(Lp, n, j) : nullptr;
         for (int q = Lp[j]; q < Lp[j + 1]; q++) {
           const int i = Li[q];
           w[i] -= p * Lx[q];
@@ -175,11 +175,10 @@ namespace HFRAC_NS {
       }
       for (int j : reach) w[j] = (1.0 / m_diag[j]) * w[j];    // D^-1
       // L^T z = y, over the copy by descending column where solve has made it
-      const int nnz = Lp[n];
       const int *Ri = copied ? ri.data() : Li;
       const double *Rx = copied ? rx.data() : Lx;
       for (auto it = reach.rbegin(); it != reach.rend(); ++it) {
-        const int j = *it, o = copied ? nnz - Lp[j + 1] - Lp[j] : 0;
+        const int j = *it, o = copied ? shift(Lp, n, j) : 0;
         double t = w[j];
         for (int q = Lp[j] + o, e = Lp[j + 1] + o; q < e; q++) t -= Rx[q] * w[Ri[q]];
         w[j] = t;
@@ -211,6 +210,8 @@ namespace HFRAC_NS {
     mutable std::vector<double> rx;
     mutable bool copied = false;
     mutable int solves = 0;    // since the last factorisation, up to 2
+    // where entry q of L's column j lies in the copy: at q + shift
+    static int shift(const int *Lp, int n, int j) { return Lp[n] - Lp[j + 1] - Lp[j]; }
     void copy_descending() const
     {
       const int n = m_matrix.rows();
@@ -220,7 +221,7 @@ namespace HFRAC_NS {
       ri.resize(nnz);
       rx.resize(nnz);
       for (int j = 0; j < n; j++) {
-        const int o = nnz - Lp[j + 1] - Lp[j];
+        const int o = shift(Lp, n, j);
         for (int q = Lp[j]; q < Lp[j + 1]; q++) {
           ri[o + q] = Li[q];
           rx[o + q] = Lx[q];
